@@ -1,0 +1,1 @@
+//! One procedural generator per category (owned by the object-library work).

@@ -1,0 +1,1 @@
+//! Shared part builders (owned by the object-library work).

@@ -1,0 +1,1 @@
+//! Physics of articulated objects and a floating gripper.
