@@ -11,13 +11,27 @@
 //!
 //! # Layout
 //! - [`spec`]: links, shapes, joints.
-//! - [`category`]: the twelve categories.
-//! - [`categories`]: one generator per category, built from shared [`parts`].
+//! - [`category`]: the twelve categories; [`categories`]: one generator per
+//!   category, built from shared [`parts`]; [`library`]: all of them.
+//! - [`state`]: the four initial states; [`split`]: the train/test split.
+//! - [`modes`]: ground-truth modes and the success rule (evaluation only).
+//! - [`urdf_export`], [`urdf_import`]: URDF out and in, with validation.
 
 pub mod categories;
 pub mod category;
+pub mod error;
+pub mod library;
+pub mod modes;
 pub mod parts;
 pub mod spec;
+pub mod split;
+pub mod state;
+pub mod urdf_export;
+pub mod urdf_import;
 
 pub use category::Category;
+pub use error::{Error, Result};
+pub use modes::{Direction, Mode};
 pub use spec::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
+pub use split::Split;
+pub use urdf_import::UrdfObject;

@@ -1,0 +1,395 @@
+//! URDF -> validated model. Reads a user's URDF (e.g. a PartNet-Mobility
+//! folder: `mobility.urdf` plus OBJ meshes) or one of ours, checks everything
+//! the simulator relies on, and returns both the cleaned `urdf_rs::Robot`
+//! (what rapier3d-urdf loads) and the equivalent [`ObjectSpec`] (what the rest
+//! of actaim reads: DoFs, limits, damping, friction).
+//!
+//! Clean-ups, each one deliberate:
+//! - a continuous joint becomes revolute within +-pi (the public ActAIM code
+//!   clamps infinite limits the same way);
+//! - a joint without `<dynamics>` gets [`DEFAULT_DAMPING`] and
+//!   [`DEFAULT_FRICTION`] (rapier3d-urdf ignores `<dynamics>`: the simulator
+//!   applies these itself);
+//! - a moving link without mass gets [`DEFAULT_MASS_KG`].
+
+use std::collections::{HashMap, HashSet};
+use std::f32::consts::PI;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use crate::error::{Error, Result};
+use crate::spec::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
+use crate::Category;
+
+/// Damping given to joints whose URDF has no `<dynamics>`.
+pub const DEFAULT_DAMPING: f32 = 2.0;
+/// Friction given to joints whose URDF has no `<dynamics>`.
+pub const DEFAULT_FRICTION: f32 = 0.2;
+/// Mass given to moving links whose URDF has no (or a zero) mass.
+pub const DEFAULT_MASS_KG: f32 = 1.0;
+
+/// A URDF that passed validation.
+#[derive(Clone, Debug)]
+pub struct UrdfObject {
+    /// The object as actaim sees it.
+    pub spec: ObjectSpec,
+    /// The cleaned URDF model, for rapier3d-urdf.
+    pub robot: urdf_rs::Robot,
+    /// Where mesh file names are resolved.
+    pub mesh_dir: PathBuf,
+}
+
+/// Reads and validates a URDF file; meshes resolve relative to its folder.
+pub fn load_urdf(path: &Path) -> Result<UrdfObject> {
+    let xml = std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mesh_dir = path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    parse_urdf(&xml, path, &mesh_dir)
+}
+
+/// Validates URDF text. `path` only names the source in errors.
+pub fn parse_urdf(xml: &str, path: &Path, mesh_dir: &Path) -> Result<UrdfObject> {
+    let err = |element: String, message: String| Error::Urdf {
+        path: path.to_path_buf(),
+        element,
+        message,
+    };
+    check_joint_types(xml).map_err(|(e, m)| err(e, m))?;
+    let mut robot = urdf_rs::read_from_string(xml)
+        .map_err(|e| err("robot".into(), format!("malformed URDF: {e}")))?;
+    if robot.links.is_empty() {
+        return Err(err("robot".into(), "no <link> elements".into()));
+    }
+    let root = check_tree(&robot).map_err(|(e, m)| err(e, m))?;
+    // Root first: rapier3d-urdf and our spec both want the base at index 0.
+    let root_index = robot
+        .links
+        .iter()
+        .position(|l| l.name == root)
+        .unwrap_or(0);
+    let root_link = robot.links.remove(root_index);
+    robot.links.insert(0, root_link);
+
+    for joint in &mut robot.joints {
+        clean_joint(joint).map_err(|m| err(format!("joint '{}'", joint.name), m))?;
+    }
+    for (i, link) in robot.links.iter_mut().enumerate() {
+        clean_link(link, i == 0, mesh_dir).map_err(|m| err(format!("link '{}'", link.name), m))?;
+    }
+    let spec = robot_to_spec(&robot);
+    Ok(UrdfObject {
+        spec,
+        robot,
+        mesh_dir: mesh_dir.to_path_buf(),
+    })
+}
+
+/// urdf-rs rejects an unknown joint type with a serde message that does not
+/// say which joint; find it first so the error can name it.
+fn check_joint_types(xml: &str) -> std::result::Result<(), (String, String)> {
+    const KNOWN: [&str; 7] = [
+        "revolute",
+        "continuous",
+        "prismatic",
+        "fixed",
+        "floating",
+        "planar",
+        "spherical",
+    ];
+    for chunk in xml.split("<joint").skip(1) {
+        let tag = chunk.split('>').next().unwrap_or("");
+        let name = attribute(tag, "name").unwrap_or("?");
+        match attribute(tag, "type") {
+            Some(t) if KNOWN.contains(&t) => {}
+            Some(t) => {
+                return Err((
+                    format!("joint '{name}'"),
+                    format!("unknown joint type '{t}' (supported: revolute, continuous, prismatic, fixed)"),
+                ));
+            }
+            None => {
+                return Err((format!("joint '{name}'"), "missing type attribute".into()));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn attribute<'a>(tag: &'a str, key: &str) -> Option<&'a str> {
+    for quote in ['"', '\''] {
+        let needle = format!(" {key}={quote}");
+        if let Some(start) = tag.find(&needle) {
+            let rest = &tag[start + needle.len()..];
+            return rest.split(quote).next();
+        }
+    }
+    None
+}
+
+/// Checks that links and joints form one tree and returns its root.
+fn check_tree(robot: &urdf_rs::Robot) -> std::result::Result<String, (String, String)> {
+    let mut links = HashSet::new();
+    for link in &robot.links {
+        if !links.insert(link.name.as_str()) {
+            return Err((format!("link '{}'", link.name), "duplicate link name".into()));
+        }
+    }
+    let mut joints = HashSet::new();
+    let mut parent_of: HashMap<&str, &str> = HashMap::new();
+    for joint in &robot.joints {
+        let element = format!("joint '{}'", joint.name);
+        if !joints.insert(joint.name.as_str()) {
+            return Err((element, "duplicate joint name".into()));
+        }
+        for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+            if !links.contains(link.as_str()) {
+                return Err((element, format!("{role} link '{link}' does not exist")));
+            }
+        }
+        if parent_of
+            .insert(joint.child.link.as_str(), joint.parent.link.as_str())
+            .is_some()
+        {
+            return Err((element, format!("link '{}' has two parents", joint.child.link)));
+        }
+    }
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|l| !parent_of.contains_key(l))
+        .collect();
+    let [root] = roots.as_slice() else {
+        return Err((
+            "robot".into(),
+            format!(
+                "expected one root link, found {}: {}",
+                roots.len(),
+                roots.join(", ")
+            ),
+        ));
+    };
+    // Walking up from every link must reach the root (no cycles).
+    for start in &links {
+        let mut at = *start;
+        for _ in 0..=links.len() {
+            match parent_of.get(at) {
+                Some(p) => at = p,
+                None => break,
+            }
+        }
+        if at != *root {
+            return Err((format!("link '{start}'"), "is part of a joint cycle".into()));
+        }
+    }
+    Ok((*root).to_string())
+}
+
+fn finite(v: &urdf_rs::Vec3) -> bool {
+    v.0.iter().all(|x| x.is_finite())
+}
+
+fn clean_joint(joint: &mut urdf_rs::Joint) -> std::result::Result<(), String> {
+    use urdf_rs::JointType as T;
+    match joint.joint_type {
+        T::Floating | T::Planar | T::Spherical => {
+            return Err(format!(
+                "joint type {:?} is not supported (supported: revolute, continuous, prismatic, fixed)",
+                joint.joint_type
+            )
+            .to_lowercase());
+        }
+        T::Continuous => {
+            joint.joint_type = T::Revolute;
+            joint.limit.lower = -f64::from(PI);
+            joint.limit.upper = f64::from(PI);
+        }
+        T::Revolute => {
+            // URDF 1.2: an omitted limit is infinite; clamp like continuous.
+            joint.limit.lower = joint.limit.lower.max(-f64::from(PI));
+            joint.limit.upper = joint.limit.upper.min(f64::from(PI));
+        }
+        T::Prismatic | T::Fixed => {}
+    }
+    if !finite(&joint.origin.xyz) || !finite(&joint.origin.rpy) {
+        return Err("origin is not finite".into());
+    }
+    if joint.joint_type != T::Fixed {
+        let axis = &joint.axis.xyz.0;
+        let norm = axis.iter().map(|a| a * a).sum::<f64>().sqrt();
+        if !norm.is_finite() || norm < 1e-9 {
+            return Err("axis must be a non-zero finite vector".into());
+        }
+        joint.axis.xyz.0 = axis.map(|a| a / norm);
+        let (lo, hi) = (joint.limit.lower, joint.limit.upper);
+        if !lo.is_finite() || !hi.is_finite() {
+            return Err(format!("limits must be finite, got lower={lo} upper={hi}"));
+        }
+        if lo >= hi {
+            return Err(format!("lower limit {lo} is not below upper limit {hi}"));
+        }
+        if joint.dynamics.is_none() {
+            joint.dynamics = Some(urdf_rs::Dynamics {
+                damping: f64::from(DEFAULT_DAMPING),
+                friction: f64::from(DEFAULT_FRICTION),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn clean_link(
+    link: &mut urdf_rs::Link,
+    is_root: bool,
+    mesh_dir: &Path,
+) -> std::result::Result<(), String> {
+    for (i, c) in link.collision.iter().enumerate() {
+        let what = c.name.clone().unwrap_or_else(|| format!("collision #{i}"));
+        if !finite(&c.origin.xyz) || !finite(&c.origin.rpy) {
+            return Err(format!("{what}: origin is not finite"));
+        }
+        check_geometry(&c.geometry, mesh_dir).map_err(|m| format!("{what}: {m}"))?;
+    }
+    let mass = link.inertial.mass.value;
+    if !mass.is_finite() || mass < 0.0 {
+        return Err(format!("mass {mass} is not a finite non-negative number"));
+    }
+    if !is_root && mass <= 0.0 {
+        tracing::warn!(link = %link.name, "no mass in URDF; using {DEFAULT_MASS_KG} kg");
+        link.inertial.mass.value = f64::from(DEFAULT_MASS_KG);
+        let i = 0.01 * f64::from(DEFAULT_MASS_KG);
+        link.inertial.inertia = urdf_rs::Inertia {
+            ixx: i,
+            iyy: i,
+            izz: i,
+            ixy: 0.0,
+            ixz: 0.0,
+            iyz: 0.0,
+        };
+    }
+    Ok(())
+}
+
+fn check_geometry(g: &urdf_rs::Geometry, mesh_dir: &Path) -> std::result::Result<(), String> {
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    match g {
+        urdf_rs::Geometry::Box { size } if size.0.iter().all(|&s| positive(s)) => Ok(()),
+        urdf_rs::Geometry::Box { size } => Err(format!("box size {:?} must be positive", size.0)),
+        urdf_rs::Geometry::Cylinder { radius, length } if positive(*radius) && positive(*length) => {
+            Ok(())
+        }
+        urdf_rs::Geometry::Sphere { radius } if positive(*radius) => Ok(()),
+        urdf_rs::Geometry::Capsule { .. } => Err("capsule geometry is not supported".into()),
+        urdf_rs::Geometry::Mesh { filename, .. } => {
+            let lower = filename.to_lowercase();
+            if !lower.ends_with(".obj") {
+                return Err(format!("mesh '{filename}': only OBJ meshes are supported"));
+            }
+            let full = mesh_dir.join(filename);
+            if full.is_file() {
+                Ok(())
+            } else {
+                Err(format!("mesh file '{}' not found", full.display()))
+            }
+        }
+        other => Err(format!("degenerate geometry {other:?}")),
+    }
+}
+
+fn robot_to_spec(robot: &urdf_rs::Robot) -> ObjectSpec {
+    let (category, instance) = parse_name(&robot.name);
+    ObjectSpec {
+        name: robot.name.clone(),
+        category,
+        instance,
+        links: robot
+            .links
+            .iter()
+            .map(|l| LinkSpec {
+                name: l.name.clone(),
+                mass_kg: l.inertial.mass.value as f32,
+                shapes: l
+                    .collision
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| ShapeSpec {
+                        name: c.name.clone().unwrap_or_else(|| format!("collision_{i}")),
+                        geometry: geometry_from_urdf(&c.geometry),
+                        origin: origin_from_urdf(&c.origin),
+                    })
+                    .collect(),
+            })
+            .collect(),
+        joints: robot
+            .joints
+            .iter()
+            .map(|j| {
+                let dynamics = j.dynamics.clone().unwrap_or_default();
+                JointSpec {
+                    name: j.name.clone(),
+                    kind: match j.joint_type {
+                        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+                        urdf_rs::JointType::Fixed => JointKind::Fixed,
+                        _ => JointKind::Revolute,
+                    },
+                    parent: j.parent.link.clone(),
+                    child: j.child.link.clone(),
+                    origin: origin_from_urdf(&j.origin),
+                    axis: vec_from_urdf(&j.axis.xyz),
+                    lower: j.limit.lower as f32,
+                    upper: j.limit.upper as f32,
+                    damping: dynamics.damping as f32,
+                    friction: dynamics.friction as f32,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// `storage_furniture_3` -> (StorageFurniture, 3); anything else -> (None, 0).
+fn parse_name(name: &str) -> (Option<Category>, u32) {
+    if let Some((cat, inst)) = name.rsplit_once('_')
+        && let (Ok(c), Ok(i)) = (cat.parse::<Category>(), inst.parse::<u32>())
+    {
+        return (Some(c), i);
+    }
+    (None, 0)
+}
+
+fn geometry_from_urdf(g: &urdf_rs::Geometry) -> Geometry {
+    match g {
+        urdf_rs::Geometry::Box { size } => Geometry::Box {
+            size: vec_from_urdf(size),
+        },
+        urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+            radius: *radius as f32,
+            length: *length as f32,
+        },
+        urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere {
+            radius: *radius as f32,
+        },
+        urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
+            filename: filename.clone(),
+            scale: scale.as_ref().map_or(Vec3::ONE, vec_from_urdf),
+        },
+        // Rejected by validation before we get here.
+        urdf_rs::Geometry::Capsule { radius, length } => Geometry::Cylinder {
+            radius: *radius as f32,
+            length: *length as f32,
+        },
+    }
+}
+
+fn origin_from_urdf(p: &urdf_rs::Pose) -> Origin {
+    Origin::new(vec_from_urdf(&p.xyz), vec_from_urdf(&p.rpy))
+}
+
+fn vec_from_urdf(v: &urdf_rs::Vec3) -> Vec3 {
+    Vec3::new(v.0[0] as f32, v.0[1] as f32, v.0[2] as f32)
+}

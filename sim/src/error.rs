@@ -1,0 +1,31 @@
+//! Errors of the simulator.
+
+use crate::action::ActionError;
+
+/// What can go wrong building a scene or running an episode.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The object could not be read or is invalid.
+    #[error(transparent)]
+    Object(#[from] actaim_objects::Error),
+    /// The action was rejected before anything was executed.
+    #[error("invalid action: {0}")]
+    InvalidAction(#[from] ActionError),
+    /// The initial state index or the number of DoF positions is wrong.
+    #[error("invalid state: {0}")]
+    InvalidState(String),
+    /// The configuration makes no sense (e.g. a zero time step).
+    #[error("invalid configuration: {0}")]
+    InvalidConfig(String),
+    /// rapier3d-urdf could not build what validation let through.
+    #[error("{object}: physics model: {message}")]
+    Physics {
+        /// The object's name.
+        object: String,
+        /// What failed.
+        message: String,
+    },
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,298 @@
+//! A physics world holding one articulated object (base fixed, parts on
+//! multibody joints) and, during an episode, the gripper.
+
+use actaim_camera::{RenderItem, RenderScene};
+use actaim_objects::state::{state_fractions, STATES_PER_INSTANCE};
+use rapier3d::prelude::*;
+use rapier3d_urdf::UrdfMultibodyOptions;
+
+use crate::config::SimConfig;
+use crate::error::{Error, Result};
+use crate::gripper::Gripper;
+use crate::model::ObjectModel;
+
+/// Pixel label of the gripper; object link `k` is labelled `LABEL_FIRST_LINK + k`.
+pub const LABEL_GRIPPER: u16 = 1;
+/// Pixel label of the object's first link (the base).
+pub const LABEL_FIRST_LINK: u16 = 2;
+
+/// A DoF in the world.
+#[derive(Clone, Debug)]
+struct Dof {
+    body: RigidBodyHandle,
+    axis_index: usize,
+    lower: f32,
+    upper: f32,
+}
+
+/// One object, its joints, and maybe the gripper, in a rapier world.
+pub struct Scene {
+    pub(crate) world: PhysicsWorld,
+    dofs: Vec<Dof>,
+    /// Object colliders with their pixel labels.
+    object_colliders: Vec<(ColliderHandle, u16)>,
+    pub(crate) gripper: Option<Gripper>,
+    pub(crate) config: SimConfig,
+    name: String,
+}
+
+impl Scene {
+    /// The object in initial state `state` (0..4, see `actaim_objects::state`).
+    pub fn new(model: &ObjectModel, state: u32, config: &SimConfig) -> Result<Self> {
+        if state >= STATES_PER_INSTANCE {
+            return Err(Error::InvalidState(format!(
+                "state {state} does not exist (states are 0..{STATES_PER_INSTANCE})"
+            )));
+        }
+        Self::with_fractions(model, &state_fractions(state, model.dof_count()), config)
+    }
+
+    /// The object with DoF `d` at fraction `fractions[d]` of its range.
+    pub fn with_fractions(model: &ObjectModel, fractions: &[f32], config: &SimConfig) -> Result<Self> {
+        config.validate()?;
+        if fractions.len() != model.dof_count() {
+            return Err(Error::InvalidState(format!(
+                "{} has {} DoFs, got {} positions",
+                model.spec.name,
+                model.dof_count(),
+                fractions.len()
+            )));
+        }
+        if let Some(f) = fractions.iter().find(|f| !(0.0..=1.0).contains(*f)) {
+            return Err(Error::InvalidState(format!("fraction {f} is outside [0, 1]")));
+        }
+        let mut world = PhysicsWorld::new();
+        world.gravity = if config.gravity {
+            Vector::new(0.0, 0.0, -9.81)
+        } else {
+            Vector::ZERO
+        };
+        world.integration_parameters.dt = config.dt_s;
+        world
+            .integration_parameters
+            .contact_softness
+            .natural_frequency = config.contact_natural_frequency_hz;
+
+        let handles = model.robot.clone().insert_using_multibody_joints(
+            &mut world.bodies,
+            &mut world.colliders,
+            &mut world.multibody_joints,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let mut object_colliders = Vec::new();
+        for (robot_link, link) in handles.links.iter().enumerate() {
+            let label = LABEL_FIRST_LINK + model.link_of_robot_link[robot_link] as u16;
+            object_colliders.extend(link.colliders.iter().map(|c| (c.handle, label)));
+        }
+        let dof_specs: Vec<_> = model.spec.dofs().collect();
+        let dofs = model
+            .dofs
+            .iter()
+            .zip(&dof_specs)
+            .map(|(b, s)| Dof {
+                body: handles.links[b.robot_link].body,
+                axis_index: b.axis_index,
+                lower: s.lower,
+                upper: s.upper,
+            })
+            .collect();
+        let mut scene = Self {
+            world,
+            dofs,
+            object_colliders,
+            gripper: None,
+            config: config.clone(),
+            name: model.spec.name.clone(),
+        };
+        // rapier3d-urdf ignores <dynamics>: apply damping and friction here.
+        for (dof, spec) in scene.dofs.clone().iter().zip(&dof_specs) {
+            let (mb, assembly, _) = scene.multibody_dof_mut(dof)?;
+            mb.damping_mut()[assembly] = spec.damping;
+            mb.frictions_mut()[assembly] = spec.friction;
+        }
+        let targets: Vec<f32> = scene
+            .dofs
+            .iter()
+            .zip(fractions)
+            .map(|(d, f)| d.lower + f * (d.upper - d.lower))
+            .collect();
+        scene.set_positions(&targets)?;
+        Ok(scene)
+    }
+
+    /// The object's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Number of DoFs.
+    pub fn dof_count(&self) -> usize {
+        self.dofs.len()
+    }
+
+    /// The multibody of a DoF, the DoF's index in its generalized coordinates,
+    /// and its link index.
+    fn multibody_dof_mut(&mut self, dof: &Dof) -> Result<(&mut Multibody, usize, usize)> {
+        let link_id = *self
+            .world
+            .multibody_joints
+            .rigid_body_link(dof.body)
+            .ok_or_else(|| self.physics_error("a DoF body is not in a multibody"))?;
+        let name = self.name.clone();
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(link_id.multibody)
+            .ok_or_else(|| Error::Physics {
+                object: name.clone(),
+                message: "multibody vanished".into(),
+            })?;
+        let assembly = mb
+            .link(link_id.id)
+            .map(|l| l.assembly_id())
+            .ok_or_else(|| Error::Physics {
+                object: name,
+                message: "multibody link vanished".into(),
+            })?;
+        Ok((mb, assembly, link_id.id))
+    }
+
+    fn physics_error(&self, message: &str) -> Error {
+        Error::Physics {
+            object: self.name.clone(),
+            message: message.into(),
+        }
+    }
+
+    /// Joint positions (rad or m), ground truth: evaluation and tests only.
+    pub fn positions(&self) -> Vec<f32> {
+        self.dofs
+            .iter()
+            .map(|d| {
+                self.world
+                    .multibody_joints
+                    .rigid_body_link(d.body)
+                    .and_then(|id| {
+                        let mb = self.world.multibody_joints.get_multibody(id.multibody)?;
+                        mb.link(id.id).map(|l| l.joint.coords()[d.axis_index])
+                    })
+                    .unwrap_or(f32::NAN)
+            })
+            .collect()
+    }
+
+    /// Normalized joint positions (0 = lower limit, 1 = upper), ground truth.
+    pub fn fractions(&self) -> Vec<f32> {
+        self.positions()
+            .iter()
+            .zip(&self.dofs)
+            .map(|(q, d)| (q - d.lower) / (d.upper - d.lower))
+            .collect()
+    }
+
+    /// Puts every DoF at `targets` (rad or m), at rest.
+    pub fn set_positions(&mut self, targets: &[f32]) -> Result<()> {
+        let current = self.positions();
+        for ((dof, q), target) in self.dofs.iter().zip(current).zip(targets) {
+            let world = &mut self.world;
+            let Some(link_id) = world.multibody_joints.rigid_body_link(dof.body).copied() else {
+                continue;
+            };
+            let Some(mb) = world.multibody_joints.get_multibody_mut(link_id.multibody) else {
+                continue;
+            };
+            if let Some(link) = mb.link_mut(link_id.id) {
+                link.joint.apply_displacement(&[target - q]);
+            }
+            mb.generalized_velocity_mut().fill(0.0);
+            mb.forward_kinematics(&world.bodies, false);
+            mb.update_rigid_bodies(&mut world.bodies, false);
+        }
+        Ok(())
+    }
+
+    /// Advances the simulation by one step.
+    pub(crate) fn step(&mut self) {
+        self.world.step();
+    }
+
+    /// Whether any gripper collider touches the object.
+    pub(crate) fn gripper_in_contact(&self) -> bool {
+        let Some(g) = &self.gripper else {
+            return false;
+        };
+        g.colliders().iter().any(|&c| {
+            self.world
+                .narrow_phase
+                .contact_pairs_with(c)
+                .any(|pair| pair.has_any_active_contact())
+        })
+    }
+
+    /// World pose of a collider from its body's current pose, so that it is
+    /// right even before the next step has synchronised the colliders.
+    fn collider_pose(&self, handle: ColliderHandle) -> Option<(Pose, &Collider)> {
+        let collider = self.world.colliders.get(handle)?;
+        let pose = match (collider.parent(), collider.position_wrt_parent()) {
+            (Some(body), Some(local)) => *self.world.bodies.get(body)?.position() * *local,
+            _ => *collider.position(),
+        };
+        Some((pose, collider))
+    }
+
+    /// Whether `shape` at `pose` overlaps any object collider.
+    pub(crate) fn intersects_object(&self, shape: &dyn parry3d::shape::Shape, pose: &Pose) -> bool {
+        self.object_colliders.iter().any(|&(h, _)| {
+            self.collider_pose(h).is_some_and(|(p, c)| {
+                parry3d::query::intersection_test(pose, shape, &p, c.shape())
+                    .is_ok_and(|hit| hit.intersecting)
+            })
+        })
+    }
+
+    /// What the camera sees: the object, and the gripper if asked and present.
+    pub fn render_scene(&self, with_gripper: bool) -> RenderScene {
+        let mut items: Vec<RenderItem> = self
+            .object_colliders
+            .iter()
+            .filter_map(|&(h, label)| {
+                let (pose, c) = self.collider_pose(h)?;
+                Some(RenderItem {
+                    shape: c.shared_shape().clone(),
+                    world_from_shape: pose,
+                    label,
+                })
+            })
+            .collect();
+        if with_gripper && let Some(g) = &self.gripper {
+            items.extend(g.colliders().iter().filter_map(|&h| {
+                let (pose, c) = self.collider_pose(h)?;
+                Some(RenderItem {
+                    shape: c.shared_shape().clone(),
+                    world_from_shape: pose,
+                    label: LABEL_GRIPPER,
+                })
+            }));
+        }
+        RenderScene { items }
+    }
+
+    /// World-frame bounds of the object (min, max corners).
+    pub fn object_bounds(&self) -> (Vec3, Vec3) {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for &(h, _) in &self.object_colliders {
+            if let Some((pose, c)) = self.collider_pose(h) {
+                let aabb = c.shape().compute_aabb(&pose);
+                min = min.min(aabb.mins);
+                max = max.max(aabb.maxs);
+            }
+        }
+        (min, max)
+    }
+
+    /// Object colliders and their labels (read-only view for tests).
+    pub fn object_labels(&self) -> impl Iterator<Item = u16> + '_ {
+        self.object_colliders.iter().map(|&(_, l)| l)
+    }
+}
