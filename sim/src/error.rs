@@ -8,6 +8,9 @@ pub enum Error {
     /// The object could not be read or is invalid.
     #[error(transparent)]
     Object(#[from] actaim_objects::Error),
+    /// The camera or TSDF settings are invalid.
+    #[error(transparent)]
+    Camera(#[from] actaim_camera::Error),
     /// The action was rejected before anything was executed.
     #[error("invalid action: {0}")]
     InvalidAction(#[from] ActionError),

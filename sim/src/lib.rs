@@ -22,6 +22,7 @@ pub mod episode;
 pub mod error;
 pub mod gripper;
 pub mod model;
+pub mod observe;
 pub mod scene;
 
 pub use action::{Action, ActionError};
@@ -29,4 +30,5 @@ pub use config::SimConfig;
 pub use episode::{execute, Outcome};
 pub use error::{Error, Result};
 pub use model::ObjectModel;
+pub use observe::{observe, render_view, Framing, Observation, ObserveConfig};
 pub use scene::Scene;

@@ -79,6 +79,12 @@ impl Scene {
             &mut world.multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
+        // Mass properties are otherwise only computed at the first step.
+        for link in &handles.links {
+            if let Some(body) = world.bodies.get_mut(link.body) {
+                body.recompute_mass_properties_from_colliders(&world.colliders);
+            }
+        }
         let mut object_colliders = Vec::new();
         for (robot_link, link) in handles.links.iter().enumerate() {
             let label = LABEL_FIRST_LINK + model.link_of_robot_link[robot_link] as u16;
@@ -289,6 +295,33 @@ impl Scene {
             }
         }
         (min, max)
+    }
+
+    /// Limits of each DoF as rapier enforces them (rad or m): for checking
+    /// that loading kept what the URDF says.
+    pub fn simulated_limits(&self) -> Vec<Option<[f32; 2]>> {
+        self.dofs
+            .iter()
+            .map(|d| {
+                let id = self.world.multibody_joints.rigid_body_link(d.body)?;
+                let mb = self.world.multibody_joints.get_multibody(id.multibody)?;
+                let axis = if d.axis_index == 0 {
+                    JointAxis::LinX
+                } else {
+                    JointAxis::AngX
+                };
+                let limits = mb.link(id.id)?.joint.data.limits(axis)?;
+                Some([limits.min, limits.max])
+            })
+            .collect()
+    }
+
+    /// Mass of the body each DoF moves, as rapier simulates it.
+    pub fn simulated_masses(&self) -> Vec<f32> {
+        self.dofs
+            .iter()
+            .map(|d| self.world.bodies.get(d.body).map_or(f32::NAN, |b| b.mass()))
+            .collect()
     }
 
     /// Object colliders and their labels (read-only view for tests).

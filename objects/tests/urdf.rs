@@ -1,0 +1,146 @@
+//! URDF out and in: every library object survives the round trip, and bad
+//! URDFs give errors that name the file and the element.
+
+use std::path::Path;
+
+use actaim_objects::library::all_objects;
+use actaim_objects::urdf_export::{export_urdf, to_urdf_string};
+use actaim_objects::urdf_import::{load_urdf, parse_urdf};
+use actaim_objects::{Error, JointKind};
+
+#[test]
+fn every_library_object_round_trips_through_urdf() {
+    let dir = tempfile::tempdir().unwrap();
+    let objects = all_objects();
+    assert_eq!(objects.len(), 96);
+    for spec in objects {
+        let path = export_urdf(&spec, dir.path()).unwrap();
+        assert!(path.ends_with(format!("{}/mobility.urdf", spec.name)));
+        let loaded = load_urdf(&path).unwrap();
+        let back = loaded.spec;
+        assert_eq!(back.name, spec.name);
+        assert_eq!(back.category, spec.category);
+        assert_eq!(back.instance, spec.instance);
+        assert_eq!(back.links.len(), spec.links.len());
+        for (a, b) in back.links.iter().zip(&spec.links) {
+            assert_eq!(a.name, b.name);
+            assert!((a.mass_kg - b.mass_kg).abs() < 1e-5, "{}: mass", a.name);
+            assert_eq!(a.shapes.len(), b.shapes.len());
+            for (sa, sb) in a.shapes.iter().zip(&b.shapes) {
+                assert_eq!(sa.name, sb.name);
+                assert!((sa.origin.xyz - sb.origin.xyz).length() < 1e-5);
+            }
+        }
+        assert_eq!(back.joints.len(), spec.joints.len());
+        for (a, b) in back.joints.iter().zip(&spec.joints) {
+            assert_eq!((&a.name, a.kind, &a.parent, &a.child), (&b.name, b.kind, &b.parent, &b.child));
+            for (x, y) in [
+                (a.lower, b.lower),
+                (a.upper, b.upper),
+                (a.damping, b.damping),
+                (a.friction, b.friction),
+            ] {
+                assert!((x - y).abs() < 1e-5, "{}: {x} vs {y}", a.name);
+            }
+            assert!((a.axis - b.axis.normalize()).length() < 1e-5);
+        }
+    }
+}
+
+fn err_of(xml: &str) -> String {
+    let e = parse_urdf(xml, Path::new("bad.urdf"), Path::new("/nonexistent")).unwrap_err();
+    assert!(matches!(e, Error::Urdf { .. }), "{e:?}");
+    e.to_string()
+}
+
+const LINKS: &str = r#"<link name="base"><collision><geometry><box size="1 1 1"/></geometry></collision></link>
+<link name="door"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+<collision name="panel"><geometry><box size="0.1 1 1"/></geometry></collision></link>"#;
+
+fn with_joint(joint: &str) -> String {
+    format!(r#"<robot name="r">{LINKS}{joint}</robot>"#)
+}
+
+#[test]
+fn malformed_xml_names_the_file() {
+    let msg = err_of("<robot name='r'><link name='a'>");
+    assert!(msg.starts_with("bad.urdf: robot: malformed URDF"), "{msg}");
+}
+
+#[test]
+fn unknown_joint_type_names_the_joint() {
+    let msg = err_of(&with_joint(
+        r#"<joint name="hinge" type="hinge"><parent link="base"/><child link="door"/></joint>"#,
+    ));
+    assert!(msg.contains("joint 'hinge'") && msg.contains("unknown joint type 'hinge'"), "{msg}");
+}
+
+#[test]
+fn unsupported_joint_type_is_refused() {
+    let msg = err_of(&with_joint(
+        r#"<joint name="j" type="planar"><parent link="base"/><child link="door"/></joint>"#,
+    ));
+    assert!(msg.contains("joint 'j'") && msg.contains("not supported"), "{msg}");
+}
+
+#[test]
+fn a_missing_link_is_named() {
+    let msg = err_of(&with_joint(
+        r#"<joint name="j" type="revolute"><parent link="base"/><child link="lid"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>"#,
+    ));
+    assert!(msg.contains("joint 'j'") && msg.contains("child link 'lid' does not exist"), "{msg}");
+}
+
+#[test]
+fn a_missing_mesh_is_named() {
+    let xml = r#"<robot name="r"><link name="base"><collision><geometry><mesh filename="textured_objs/a.obj"/></geometry></collision></link></robot>"#;
+    let msg = err_of(xml);
+    assert!(msg.contains("link 'base'") && msg.contains("textured_objs/a.obj") && msg.contains("not found"), "{msg}");
+}
+
+#[test]
+fn inverted_limits_are_refused() {
+    let msg = err_of(&with_joint(
+        r#"<joint name="j" type="prismatic"><parent link="base"/><child link="door"/><limit lower="1" upper="0" effort="1" velocity="1"/></joint>"#,
+    ));
+    assert!(msg.contains("lower limit 1 is not below upper limit 0"), "{msg}");
+}
+
+#[test]
+fn a_continuous_joint_is_clamped_to_pi() {
+    let urdf = parse_urdf(
+        &with_joint(r#"<joint name="knob" type="continuous"><parent link="base"/><child link="door"/><axis xyz="0 0 2"/></joint>"#),
+        Path::new("ok.urdf"),
+        Path::new("."),
+    )
+    .unwrap();
+    let j = &urdf.spec.joints[0];
+    assert_eq!(j.kind, JointKind::Revolute);
+    assert!((j.lower + std::f32::consts::PI).abs() < 1e-6 && (j.upper - std::f32::consts::PI).abs() < 1e-6);
+    assert!((j.axis.length() - 1.0).abs() < 1e-6, "axis normalized");
+    assert!(j.damping > 0.0 && j.friction > 0.0, "defaults for missing <dynamics>");
+}
+
+#[test]
+fn an_obj_mesh_folder_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("textured_objs")).unwrap();
+    std::fs::write(
+        dir.path().join("textured_objs/a.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    )
+    .unwrap();
+    let xml = r#"<robot name="mine"><link name="base"><collision><geometry><mesh filename="textured_objs/a.obj"/></geometry></collision></link></robot>"#;
+    std::fs::write(dir.path().join("mobility.urdf"), xml).unwrap();
+    let urdf = load_urdf(&dir.path().join("mobility.urdf")).unwrap();
+    assert_eq!(urdf.spec.category, None);
+    assert_eq!(urdf.spec.links.len(), 1);
+    let text = to_urdf_string(&urdf.spec).unwrap();
+    assert!(text.contains("textured_objs/a.obj"));
+}
+
+#[test]
+fn a_missing_file_is_an_io_error_naming_it() {
+    let e = load_urdf(Path::new("/nonexistent/mobility.urdf")).unwrap_err();
+    assert!(e.to_string().starts_with("/nonexistent/mobility.urdf"), "{e}");
+}
