@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::categories::{generate, INSTANCES_PER_CATEGORY};
+use crate::categories::{INSTANCES_PER_CATEGORY, generate};
 use crate::error::{Error, Result};
 use crate::modes::all_modes;
 use crate::split::Split;

@@ -45,8 +45,7 @@ impl fmt::Display for Mode {
 pub fn all_modes(dof_count: usize) -> Vec<Mode> {
     (0..dof_count)
         .flat_map(|dof| {
-            [Direction::Increase, Direction::Decrease]
-                .map(|direction| Mode { dof, direction })
+            [Direction::Increase, Direction::Decrease].map(|direction| Mode { dof, direction })
         })
         .collect()
 }

@@ -18,9 +18,9 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
+use crate::Category;
 use crate::error::{Error, Result};
 use crate::spec::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
-use crate::Category;
 
 /// Damping given to joints whose URDF has no `<dynamics>`.
 pub const DEFAULT_DAMPING: f32 = 2.0;
@@ -68,11 +68,7 @@ pub fn parse_urdf(xml: &str, path: &Path, mesh_dir: &Path) -> Result<UrdfObject>
     }
     let root = check_tree(&robot).map_err(|(e, m)| err(e, m))?;
     // Root first: rapier3d-urdf and our spec both want the base at index 0.
-    let root_index = robot
-        .links
-        .iter()
-        .position(|l| l.name == root)
-        .unwrap_or(0);
+    let root_index = robot.links.iter().position(|l| l.name == root).unwrap_or(0);
     let root_link = robot.links.remove(root_index);
     robot.links.insert(0, root_link);
 
@@ -110,7 +106,9 @@ fn check_joint_types(xml: &str) -> std::result::Result<(), (String, String)> {
             Some(t) => {
                 return Err((
                     format!("joint '{name}'"),
-                    format!("unknown joint type '{t}' (supported: revolute, continuous, prismatic, fixed)"),
+                    format!(
+                        "unknown joint type '{t}' (supported: revolute, continuous, prismatic, fixed)"
+                    ),
                 ));
             }
             None => {
@@ -137,7 +135,10 @@ fn check_tree(robot: &urdf_rs::Robot) -> std::result::Result<String, (String, St
     let mut links = HashSet::new();
     for link in &robot.links {
         if !links.insert(link.name.as_str()) {
-            return Err((format!("link '{}'", link.name), "duplicate link name".into()));
+            return Err((
+                format!("link '{}'", link.name),
+                "duplicate link name".into(),
+            ));
         }
     }
     let mut joints = HashSet::new();
@@ -156,7 +157,10 @@ fn check_tree(robot: &urdf_rs::Robot) -> std::result::Result<String, (String, St
             .insert(joint.child.link.as_str(), joint.parent.link.as_str())
             .is_some()
         {
-            return Err((element, format!("link '{}' has two parents", joint.child.link)));
+            return Err((
+                element,
+                format!("link '{}' has two parents", joint.child.link),
+            ));
         }
     }
     let roots: Vec<&str> = robot
@@ -281,7 +285,9 @@ fn check_geometry(g: &urdf_rs::Geometry, mesh_dir: &Path) -> std::result::Result
     match g {
         urdf_rs::Geometry::Box { size } if size.0.iter().all(|&s| positive(s)) => Ok(()),
         urdf_rs::Geometry::Box { size } => Err(format!("box size {:?} must be positive", size.0)),
-        urdf_rs::Geometry::Cylinder { radius, length } if positive(*radius) && positive(*length) => {
+        urdf_rs::Geometry::Cylinder { radius, length }
+            if positive(*radius) && positive(*length) =>
+        {
             Ok(())
         }
         urdf_rs::Geometry::Sphere { radius } if positive(*radius) => Ok(()),

@@ -1,6 +1,8 @@
 //! URDF out and in: every library object survives the round trip, and bad
 //! URDFs give errors that name the file and the element.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::Path;
 
 use actaim_objects::library::all_objects;
@@ -33,7 +35,10 @@ fn every_library_object_round_trips_through_urdf() {
         }
         assert_eq!(back.joints.len(), spec.joints.len());
         for (a, b) in back.joints.iter().zip(&spec.joints) {
-            assert_eq!((&a.name, a.kind, &a.parent, &a.child), (&b.name, b.kind, &b.parent, &b.child));
+            assert_eq!(
+                (&a.name, a.kind, &a.parent, &a.child),
+                (&b.name, b.kind, &b.parent, &b.child)
+            );
             for (x, y) in [
                 (a.lower, b.lower),
                 (a.upper, b.upper),
@@ -72,7 +77,10 @@ fn unknown_joint_type_names_the_joint() {
     let msg = err_of(&with_joint(
         r#"<joint name="hinge" type="hinge"><parent link="base"/><child link="door"/></joint>"#,
     ));
-    assert!(msg.contains("joint 'hinge'") && msg.contains("unknown joint type 'hinge'"), "{msg}");
+    assert!(
+        msg.contains("joint 'hinge'") && msg.contains("unknown joint type 'hinge'"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -80,7 +88,10 @@ fn unsupported_joint_type_is_refused() {
     let msg = err_of(&with_joint(
         r#"<joint name="j" type="planar"><parent link="base"/><child link="door"/></joint>"#,
     ));
-    assert!(msg.contains("joint 'j'") && msg.contains("not supported"), "{msg}");
+    assert!(
+        msg.contains("joint 'j'") && msg.contains("not supported"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -88,14 +99,22 @@ fn a_missing_link_is_named() {
     let msg = err_of(&with_joint(
         r#"<joint name="j" type="revolute"><parent link="base"/><child link="lid"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>"#,
     ));
-    assert!(msg.contains("joint 'j'") && msg.contains("child link 'lid' does not exist"), "{msg}");
+    assert!(
+        msg.contains("joint 'j'") && msg.contains("child link 'lid' does not exist"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn a_missing_mesh_is_named() {
     let xml = r#"<robot name="r"><link name="base"><collision><geometry><mesh filename="textured_objs/a.obj"/></geometry></collision></link></robot>"#;
     let msg = err_of(xml);
-    assert!(msg.contains("link 'base'") && msg.contains("textured_objs/a.obj") && msg.contains("not found"), "{msg}");
+    assert!(
+        msg.contains("link 'base'")
+            && msg.contains("textured_objs/a.obj")
+            && msg.contains("not found"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -103,7 +122,10 @@ fn inverted_limits_are_refused() {
     let msg = err_of(&with_joint(
         r#"<joint name="j" type="prismatic"><parent link="base"/><child link="door"/><limit lower="1" upper="0" effort="1" velocity="1"/></joint>"#,
     ));
-    assert!(msg.contains("lower limit 1 is not below upper limit 0"), "{msg}");
+    assert!(
+        msg.contains("lower limit 1 is not below upper limit 0"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -116,9 +138,15 @@ fn a_continuous_joint_is_clamped_to_pi() {
     .unwrap();
     let j = &urdf.spec.joints[0];
     assert_eq!(j.kind, JointKind::Revolute);
-    assert!((j.lower + std::f32::consts::PI).abs() < 1e-6 && (j.upper - std::f32::consts::PI).abs() < 1e-6);
+    assert!(
+        (j.lower + std::f32::consts::PI).abs() < 1e-6
+            && (j.upper - std::f32::consts::PI).abs() < 1e-6
+    );
     assert!((j.axis.length() - 1.0).abs() < 1e-6, "axis normalized");
-    assert!(j.damping > 0.0 && j.friction > 0.0, "defaults for missing <dynamics>");
+    assert!(
+        j.damping > 0.0 && j.friction > 0.0,
+        "defaults for missing <dynamics>"
+    );
 }
 
 #[test]
@@ -142,5 +170,8 @@ fn an_obj_mesh_folder_loads() {
 #[test]
 fn a_missing_file_is_an_io_error_naming_it() {
     let e = load_urdf(Path::new("/nonexistent/mobility.urdf")).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent/mobility.urdf"), "{e}");
+    assert!(
+        e.to_string().starts_with("/nonexistent/mobility.urdf"),
+        "{e}"
+    );
 }

@@ -71,7 +71,10 @@ impl SimConfig {
             ("approach_speed_m_s", self.approach_speed_m_s),
             ("move_speed_m_s", self.move_speed_m_s),
             ("finger_force_n", self.finger_force_n),
-            ("contact_natural_frequency_hz", self.contact_natural_frequency_hz),
+            (
+                "contact_natural_frequency_hz",
+                self.contact_natural_frequency_hz,
+            ),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -87,7 +90,9 @@ impl SimConfig {
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::InvalidConfig(format!("{name} must be >= 0, got {v}")));
+                return Err(Error::InvalidConfig(format!(
+                    "{name} must be >= 0, got {v}"
+                )));
             }
         }
         if self.dt_s > 0.05 {

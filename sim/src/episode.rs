@@ -1,14 +1,14 @@
 //! Executes one action in a scene: place, approach until contact or p, close,
 //! move along F, settle; and records what happened.
 
-use actaim_objects::modes::{achieved_mode, Mode};
+use actaim_objects::modes::{Mode, achieved_mode};
 use glam::{Quat, Vec3};
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, ActionError};
 use crate::error::Result;
-use crate::gripper::{Gripper, FINGERTIP_OFFSET_M};
+use crate::gripper::{FINGERTIP_OFFSET_M, Gripper};
 use crate::scene::Scene;
 
 /// One sample of the gripper's trajectory.
@@ -122,7 +122,9 @@ pub fn execute(scene: &mut Scene, action: &Action) -> Result<Outcome> {
     };
 
     // Approach: along +z of the gripper until contact or the TCP is at p.
-    let approach_steps = cfg.steps_for(cfg.standoff_m / cfg.approach_speed_m_s).max(1);
+    let approach_steps = cfg
+        .steps_for(cfg.standoff_m / cfg.approach_speed_m_s)
+        .max(1);
     let mut tcp = start_tcp;
     let mut contact_on_approach = false;
     for i in 1..=approach_steps {
@@ -159,7 +161,10 @@ pub fn execute(scene: &mut Scene, action: &Action) -> Result<Outcome> {
         t_s += dt;
         record(scene, Phase::Move, t_s);
     }
-    let end = palm_pose_for_tcp(tcp + action.direction * cfg.move_distance_m, action.rotation);
+    let end = palm_pose_for_tcp(
+        tcp + action.direction * cfg.move_distance_m,
+        action.rotation,
+    );
     for _ in 0..cfg.steps_for(cfg.settle_s) {
         gripper.drive_palm(&mut scene.world, end);
         scene.step();

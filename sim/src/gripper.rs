@@ -56,10 +56,13 @@ fn finger_offset(side: f32, stroke_m: f32) -> Vec3 {
 
 impl Gripper {
     /// Inserts an open gripper with its palm at `world_from_palm`.
-    pub(crate) fn insert(world: &mut PhysicsWorld, world_from_palm: Pose, config: &SimConfig) -> Self {
-        let palm = world.insert_body(
-            RigidBodyBuilder::kinematic_position_based().pose(world_from_palm),
-        );
+    pub(crate) fn insert(
+        world: &mut PhysicsWorld,
+        world_from_palm: Pose,
+        config: &SimConfig,
+    ) -> Self {
+        let palm =
+            world.insert_body(RigidBodyBuilder::kinematic_position_based().pose(world_from_palm));
         let palm_collider = world.insert_collider(
             ColliderBuilder::cuboid(
                 PALM_HALF_EXTENTS_M.x,

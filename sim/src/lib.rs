@@ -27,8 +27,8 @@ pub mod scene;
 
 pub use action::{Action, ActionError};
 pub use config::SimConfig;
-pub use episode::{execute, Outcome};
+pub use episode::{Outcome, execute};
 pub use error::{Error, Result};
 pub use model::ObjectModel;
-pub use observe::{observe, render_view, Framing, Observation, ObserveConfig};
+pub use observe::{Framing, Observation, ObserveConfig, observe, render_view};
 pub use scene::Scene;

@@ -5,10 +5,12 @@
 
 use std::path::Path;
 
-use actaim_objects::urdf_export::to_robot;
-use actaim_objects::urdf_import::{load_urdf, UrdfObject};
 use actaim_objects::ObjectSpec;
-use rapier3d::geometry::{ColliderBuilder, Group, InteractionGroups, InteractionTestMode, MeshConverter};
+use actaim_objects::urdf_export::to_robot;
+use actaim_objects::urdf_import::{UrdfObject, load_urdf};
+use rapier3d::geometry::{
+    ColliderBuilder, Group, InteractionGroups, InteractionTestMode, MeshConverter,
+};
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfRobot};
 
 use crate::config::SimConfig;

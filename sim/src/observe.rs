@@ -7,8 +7,8 @@
 //! the same place at the same scale, as with a fixed camera rig.
 
 use actaim_camera::{
-    back_project, distance_to_frame, frontal_view, render, Camera, CameraConfig,
-    DepthImage, PointCloud, Tsdf, TsdfConfig,
+    Camera, CameraConfig, DepthImage, PointCloud, Tsdf, TsdfConfig, back_project,
+    distance_to_frame, frontal_view, render,
 };
 use actaim_objects::state::STATES_PER_INSTANCE;
 use glam::Vec3;
@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::SimConfig;
 use crate::error::Result;
 use crate::model::ObjectModel;
-use crate::scene::{Scene, LABEL_FIRST_LINK};
+use crate::scene::{LABEL_FIRST_LINK, Scene};
 
 /// Camera, TSDF and point-cloud settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -86,7 +86,11 @@ impl Framing {
 
     /// An empty TSDF grid over the object.
     pub fn empty_tsdf(&self, config: &TsdfConfig) -> Result<Tsdf> {
-        Ok(Tsdf::new_cube(self.target_world, self.tsdf_side_m, *config)?)
+        Ok(Tsdf::new_cube(
+            self.target_world,
+            self.tsdf_side_m,
+            *config,
+        )?)
     }
 }
 

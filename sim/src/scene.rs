@@ -2,7 +2,7 @@
 //! multibody joints) and, during an episode, the gripper.
 
 use actaim_camera::{RenderItem, RenderScene};
-use actaim_objects::state::{state_fractions, STATES_PER_INSTANCE};
+use actaim_objects::state::{STATES_PER_INSTANCE, state_fractions};
 use rapier3d::prelude::*;
 use rapier3d_urdf::UrdfMultibodyOptions;
 
@@ -15,6 +15,19 @@ use crate::model::ObjectModel;
 pub const LABEL_GRIPPER: u16 = 1;
 /// Pixel label of the object's first link (the base).
 pub const LABEL_FIRST_LINK: u16 = 2;
+
+/// An object shape placed in the world (see [`Scene::object_shapes`]).
+#[derive(Clone)]
+pub struct ObjectShape {
+    /// Index of its link in the spec.
+    pub link: usize,
+    /// Index of the shape in the link's spec, when known.
+    pub shape_index: Option<usize>,
+    /// Where it is.
+    pub world_from_shape: Pose,
+    /// The shape.
+    pub shape: SharedShape,
+}
 
 /// A DoF in the world.
 #[derive(Clone, Debug)]
@@ -31,6 +44,9 @@ pub struct Scene {
     dofs: Vec<Dof>,
     /// Object colliders with their pixel labels.
     object_colliders: Vec<(ColliderHandle, u16)>,
+    /// For each object collider: (spec link index, spec shape index), the
+    /// shape index only where a shape maps to exactly one collider.
+    collider_sources: Vec<(usize, Option<usize>)>,
     pub(crate) gripper: Option<Gripper>,
     pub(crate) config: SimConfig,
     name: String,
@@ -48,7 +64,11 @@ impl Scene {
     }
 
     /// The object with DoF `d` at fraction `fractions[d]` of its range.
-    pub fn with_fractions(model: &ObjectModel, fractions: &[f32], config: &SimConfig) -> Result<Self> {
+    pub fn with_fractions(
+        model: &ObjectModel,
+        fractions: &[f32],
+        config: &SimConfig,
+    ) -> Result<Self> {
         config.validate()?;
         if fractions.len() != model.dof_count() {
             return Err(Error::InvalidState(format!(
@@ -59,7 +79,9 @@ impl Scene {
             )));
         }
         if let Some(f) = fractions.iter().find(|f| !(0.0..=1.0).contains(*f)) {
-            return Err(Error::InvalidState(format!("fraction {f} is outside [0, 1]")));
+            return Err(Error::InvalidState(format!(
+                "fraction {f} is outside [0, 1]"
+            )));
         }
         let mut world = PhysicsWorld::new();
         world.gravity = if config.gravity {
@@ -86,9 +108,15 @@ impl Scene {
             }
         }
         let mut object_colliders = Vec::new();
+        let mut collider_sources = Vec::new();
         for (robot_link, link) in handles.links.iter().enumerate() {
-            let label = LABEL_FIRST_LINK + model.link_of_robot_link[robot_link] as u16;
-            object_colliders.extend(link.colliders.iter().map(|c| (c.handle, label)));
+            let spec_link = model.link_of_robot_link[robot_link];
+            let label = LABEL_FIRST_LINK + spec_link as u16;
+            let one_to_one = link.colliders.len() == model.spec.links[spec_link].shapes.len();
+            for (i, c) in link.colliders.iter().enumerate() {
+                object_colliders.push((c.handle, label));
+                collider_sources.push((spec_link, one_to_one.then_some(i)));
+            }
         }
         let dof_specs: Vec<_> = model.spec.dofs().collect();
         let dofs = model
@@ -106,6 +134,7 @@ impl Scene {
             world,
             dofs,
             object_colliders,
+            collider_sources,
             gripper: None,
             config: config.clone(),
             name: model.spec.name.clone(),
@@ -322,6 +351,41 @@ impl Scene {
             .iter()
             .map(|d| self.world.bodies.get(d.body).map_or(f32::NAN, |b| b.mass()))
             .collect()
+    }
+
+    /// Every object shape where it is now. Ground truth (which link, which
+    /// spec shape): for tests, scripted searches and evaluation only.
+    pub fn object_shapes(&self) -> Vec<ObjectShape> {
+        self.object_colliders
+            .iter()
+            .zip(&self.collider_sources)
+            .filter_map(|(&(h, _), &(link, shape))| {
+                let (pose, c) = self.collider_pose(h)?;
+                Some(ObjectShape {
+                    link,
+                    shape_index: shape,
+                    world_from_shape: pose,
+                    shape: c.shared_shape().clone(),
+                })
+            })
+            .collect()
+    }
+
+    /// The joint frame of DoF `dof` in the world: a point on its axis and
+    /// the unit axis (ground truth: tests and evaluation only).
+    pub fn dof_axis_world(&self, dof: usize) -> Option<(Vec3, Vec3)> {
+        let d = self.dofs.get(dof)?;
+        let id = self.world.multibody_joints.rigid_body_link(d.body)?;
+        let mb = self.world.multibody_joints.get_multibody(id.multibody)?;
+        let link = mb.link(id.id)?;
+        let parent = mb.link(link.parent_id()?)?;
+        let parent_pose = *self
+            .world
+            .bodies
+            .get(parent.rigid_body_handle())?
+            .position();
+        let frame = parent_pose * link.joint.data.local_frame1;
+        Some((frame.translation, frame.rotation * Vec3::X))
     }
 
     /// Object colliders and their labels (read-only view for tests).

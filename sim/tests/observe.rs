@@ -1,12 +1,16 @@
 //! Observations of a real scene: the gripper is out of the "after" view,
 //! the object's pixels and cloud are its own, and rendering is deterministic.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use actaim_sim::action::rotation_from_approach;
 use actaim_sim::observe::is_object_label;
 use actaim_sim::scene::LABEL_GRIPPER;
-use actaim_sim::{execute, observe, render_view, Action, Framing, ObjectModel, ObserveConfig, Scene, SimConfig};
+use actaim_sim::{
+    Action, Framing, ObjectModel, ObserveConfig, Scene, SimConfig, execute, observe, render_view,
+};
 use glam::Vec3;
 
 fn setup() -> (ObjectModel, SimConfig, ObserveConfig, Framing) {
@@ -25,7 +29,11 @@ fn depth_images_are_bit_identical_across_runs() {
         render_view(&scene, &framing, 1, &obs, false).unwrap().1
     };
     let (a, b) = (render(), render());
-    assert!(a.hit_count() > 1000, "the cabinet fills the view: {} hits", a.hit_count());
+    assert!(
+        a.hit_count() > 1000,
+        "the cabinet fills the view: {} hits",
+        a.hit_count()
+    );
     assert_eq!(
         a.depth_m.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
         b.depth_m.iter().map(|d| d.to_bits()).collect::<Vec<_>>()
@@ -43,12 +51,24 @@ fn every_view_sees_the_object_and_the_cloud_lies_within_its_bounds() {
         assert!(o.depth.hit_count() > 500, "view {view}");
         assert!(o.cloud.len() > 100, "view {view}: {} points", o.cloud.len());
         for p in &o.cloud.points_world {
-            assert!(p.cmpge(lo - 0.02).all() && p.cmple(hi + 0.02).all(), "{p} outside {lo}..{hi}");
+            assert!(
+                p.cmpge(lo - 0.02).all() && p.cmple(hi + 0.02).all(),
+                "{p} outside {lo}..{hi}"
+            );
         }
         let (neg, pos) = o.tsdf.as_slice().iter().fold((0, 0), |(n, p), &v| {
-            if v < 0.0 { (n + 1, p) } else if v < 1.0 { (n, p + 1) } else { (n, p) }
+            if v < 0.0 {
+                (n + 1, p)
+            } else if v < 1.0 {
+                (n, p + 1)
+            } else {
+                (n, p)
+            }
         });
-        assert!(neg > 50 && pos > 50, "TSDF has both sides of the surface: {neg} {pos}");
+        assert!(
+            neg > 50 && pos > 50,
+            "TSDF has both sides of the surface: {neg} {pos}"
+        );
     }
 }
 
@@ -63,7 +83,10 @@ fn the_after_view_leaves_the_gripper_out_and_sees_the_drawer_move() {
     assert!(out.success());
     let (_, with) = render_view(&scene, &framing, 2, &obs, true).unwrap();
     let (_, after) = render_view(&scene, &framing, 2, &obs, false).unwrap();
-    assert!(with.label.contains(&LABEL_GRIPPER), "the gripper is visible when asked for");
+    assert!(
+        with.label.contains(&LABEL_GRIPPER),
+        "the gripper is visible when asked for"
+    );
     assert!(!after.label.contains(&LABEL_GRIPPER));
     assert!(after.label.iter().all(|&l| l == 0 || is_object_label(l)));
     // The drawer came towards the camera: many pixels got nearer.

@@ -1,11 +1,13 @@
 //! The action primitive in real physics: grasps by friction, pushes, misses,
 //! limits, determinism and rejected actions.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use actaim_objects::modes::{Direction, Mode};
 use actaim_sim::action::rotation_from_approach;
-use actaim_sim::{execute, Action, ActionError, Error, ObjectModel, Scene, SimConfig};
+use actaim_sim::{Action, ActionError, Error, ObjectModel, Scene, SimConfig, execute};
 use glam::{Quat, Vec3};
 
 fn model(config: &SimConfig) -> ObjectModel {
@@ -49,7 +51,10 @@ fn pulling_the_drawer_handle_opens_it_by_most_of_the_move() {
             direction: Direction::Increase
         })
     );
-    assert!((out.positions_after[1] - out.positions_before[1]).abs() < 0.05, "door untouched");
+    assert!(
+        (out.positions_after[1] - out.positions_before[1]).abs() < 0.05,
+        "door untouched"
+    );
 }
 
 #[test]
@@ -97,8 +102,16 @@ fn limits_hold_under_a_long_pull() {
     };
     let mut scene = Scene::new(&model(&config), 0, &config).unwrap();
     let out = execute(&mut scene, &pull_drawer()).unwrap();
-    assert!(out.positions_after[0] <= 0.3 + 0.01, "drawer beyond its limit: {}", out.positions_after[0]);
-    assert!(out.positions_after[0] > 0.2, "drawer barely moved: {}", out.positions_after[0]);
+    assert!(
+        out.positions_after[0] <= 0.3 + 0.01,
+        "drawer beyond its limit: {}",
+        out.positions_after[0]
+    );
+    assert!(
+        out.positions_after[0] > 0.2,
+        "drawer barely moved: {}",
+        out.positions_after[0]
+    );
 }
 
 #[test]
@@ -113,7 +126,13 @@ fn same_inputs_give_bit_identical_outcomes() {
     let bits = |o: &actaim_sim::Outcome| -> Vec<u32> {
         o.positions_after
             .iter()
-            .chain(o.trajectory.iter().flat_map(|s| s.palm_position.to_array().to_vec()).collect::<Vec<_>>().iter())
+            .chain(
+                o.trajectory
+                    .iter()
+                    .flat_map(|s| s.palm_position.to_array().to_vec())
+                    .collect::<Vec<_>>()
+                    .iter(),
+            )
             .map(|x| x.to_bits())
             .collect()
     };
@@ -131,7 +150,11 @@ fn bad_actions_are_rejected_before_anything_moves() {
         execute(&mut scene, &nan),
         Err(Error::InvalidAction(ActionError::NotFinite(_)))
     ));
-    let skew = Action::new(Vec3::new(0.5, 0.0, 0.5), Quat::from_xyzw(0.1, 0.0, 0.0, 0.5), Vec3::X);
+    let skew = Action::new(
+        Vec3::new(0.5, 0.0, 0.5),
+        Quat::from_xyzw(0.1, 0.0, 0.0, 0.5),
+        Vec3::X,
+    );
     let err = execute(&mut scene, &skew).unwrap_err();
     assert!(err.to_string().contains("norm"), "{err}");
     // The gripper would start inside the carcass.
@@ -155,6 +178,9 @@ fn initial_states_put_joints_at_their_fractions() {
     assert!(s0.positions().iter().all(|q| q.abs() < 1e-5));
     let s1 = Scene::new(&m, 1, &config).unwrap();
     let f = s1.fractions();
-    assert!((f[0] - 0.3).abs() < 1e-4 && (f[1] - 0.55).abs() < 1e-4, "{f:?}");
+    assert!(
+        (f[0] - 0.3).abs() < 1e-4 && (f[1] - 0.55).abs() < 1e-4,
+        "{f:?}"
+    );
     assert!(Scene::new(&m, 4, &config).is_err());
 }

@@ -1,6 +1,8 @@
 //! spec -> URDF file -> rapier3d-urdf: the simulated joints, limits and masses
 //! are the spec's.
 
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use actaim_objects::urdf_export::export_urdf;
@@ -19,12 +21,21 @@ fn exported_urdf_simulates_the_same_joints_limits_and_masses() {
     let limits = scene.simulated_limits();
     for (dof, lim) in spec.dofs().zip(&limits) {
         let lim = lim.expect("limited joint");
-        assert!((lim[0] - dof.lower).abs() < 1e-6 && (lim[1] - dof.upper).abs() < 1e-6, "{}: {lim:?}", dof.name);
+        assert!(
+            (lim[0] - dof.lower).abs() < 1e-6 && (lim[1] - dof.upper).abs() < 1e-6,
+            "{}: {lim:?}",
+            dof.name
+        );
     }
     let masses = scene.simulated_masses();
     for (dof, m) in spec.dofs().zip(&masses) {
         let link = spec.link(&dof.child).unwrap();
-        assert!((m - link.mass_kg).abs() < 1e-4, "{}: {m} vs {}", link.name, link.mass_kg);
+        assert!(
+            (m - link.mass_kg).abs() < 1e-4,
+            "{}: {m} vs {}",
+            link.name,
+            link.mass_kg
+        );
     }
 }
 
@@ -36,5 +47,8 @@ fn a_bad_urdf_file_is_an_error_not_a_panic() {
     let err = ObjectModel::from_urdf_file(&path, &SimConfig::default()).unwrap_err();
     assert!(matches!(err, Error::Object(_)));
     let msg = err.to_string();
-    assert!(msg.contains("mobility.urdf") && msg.contains("joint 'j'"), "{msg}");
+    assert!(
+        msg.contains("mobility.urdf") && msg.contains("joint 'j'"),
+        "{msg}"
+    );
 }

@@ -1,6 +1,8 @@
 //! A hand-built test cabinet, independent of the procedural library so that
 //! physics tests keep their meaning when the generators change.
 
+#![allow(clippy::unwrap_used)]
+
 #![allow(dead_code)]
 
 use actaim_objects::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
@@ -31,12 +33,36 @@ pub fn cabinet() -> ObjectSpec {
         name: "body".into(),
         mass_kg: 20.0,
         shapes: vec![
-            board("frame", Vec3::new(-0.24, 0.0, 0.4), Vec3::new(0.02, 0.6, 0.8)),
-            board("frame", Vec3::new(0.0, -0.29, 0.4), Vec3::new(0.5, 0.02, 0.8)),
-            board("frame", Vec3::new(0.0, 0.29, 0.4), Vec3::new(0.5, 0.02, 0.8)),
-            board("frame", Vec3::new(0.0, 0.0, 0.79), Vec3::new(0.5, 0.56, 0.02)),
-            board("frame", Vec3::new(0.0, 0.0, 0.01), Vec3::new(0.5, 0.56, 0.02)),
-            board("frame", Vec3::new(0.0, 0.0, 0.4), Vec3::new(0.5, 0.56, 0.02)),
+            board(
+                "frame",
+                Vec3::new(-0.24, 0.0, 0.4),
+                Vec3::new(0.02, 0.6, 0.8),
+            ),
+            board(
+                "frame",
+                Vec3::new(0.0, -0.29, 0.4),
+                Vec3::new(0.5, 0.02, 0.8),
+            ),
+            board(
+                "frame",
+                Vec3::new(0.0, 0.29, 0.4),
+                Vec3::new(0.5, 0.02, 0.8),
+            ),
+            board(
+                "frame",
+                Vec3::new(0.0, 0.0, 0.79),
+                Vec3::new(0.5, 0.56, 0.02),
+            ),
+            board(
+                "frame",
+                Vec3::new(0.0, 0.0, 0.01),
+                Vec3::new(0.5, 0.56, 0.02),
+            ),
+            board(
+                "frame",
+                Vec3::new(0.0, 0.0, 0.4),
+                Vec3::new(0.5, 0.56, 0.02),
+            ),
         ],
     };
     // Drawer frame at the front face centre of its panel's back.
@@ -44,11 +70,31 @@ pub fn cabinet() -> ObjectSpec {
         name: "drawer".into(),
         mass_kg: 2.0,
         shapes: vec![
-            board("panel", Vec3::new(0.01, 0.0, 0.0), Vec3::new(0.02, 0.54, 0.34)),
-            board("frame", Vec3::new(-0.22, 0.0, -0.15), Vec3::new(0.44, 0.5, 0.01)),
-            board("handle", Vec3::new(0.06, 0.0, 0.0), Vec3::new(0.02, 0.2, 0.02)),
-            board("handle", Vec3::new(0.035, -0.09, 0.0), Vec3::new(0.03, 0.02, 0.02)),
-            board("handle", Vec3::new(0.035, 0.09, 0.0), Vec3::new(0.03, 0.02, 0.02)),
+            board(
+                "panel",
+                Vec3::new(0.01, 0.0, 0.0),
+                Vec3::new(0.02, 0.54, 0.34),
+            ),
+            board(
+                "frame",
+                Vec3::new(-0.22, 0.0, -0.15),
+                Vec3::new(0.44, 0.5, 0.01),
+            ),
+            board(
+                "handle",
+                Vec3::new(0.06, 0.0, 0.0),
+                Vec3::new(0.02, 0.2, 0.02),
+            ),
+            board(
+                "handle",
+                Vec3::new(0.035, -0.09, 0.0),
+                Vec3::new(0.03, 0.02, 0.02),
+            ),
+            board(
+                "handle",
+                Vec3::new(0.035, 0.09, 0.0),
+                Vec3::new(0.03, 0.02, 0.02),
+            ),
         ],
     };
     // Door frame at the hinge; the panel extends along +y.
@@ -61,9 +107,21 @@ pub fn cabinet() -> ObjectSpec {
                 Vec3::new(0.0, DOOR_WIDTH / 2.0, 0.0),
                 Vec3::new(DOOR_THICKNESS, DOOR_WIDTH, 0.36),
             ),
-            board("handle", Vec3::new(0.055, 0.48, 0.0), Vec3::new(0.02, 0.02, 0.16)),
-            board("handle", Vec3::new(0.03, 0.48, 0.07), Vec3::new(0.03, 0.02, 0.02)),
-            board("handle", Vec3::new(0.03, 0.48, -0.07), Vec3::new(0.03, 0.02, 0.02)),
+            board(
+                "handle",
+                Vec3::new(0.055, 0.48, 0.0),
+                Vec3::new(0.02, 0.02, 0.16),
+            ),
+            board(
+                "handle",
+                Vec3::new(0.03, 0.48, 0.07),
+                Vec3::new(0.03, 0.02, 0.02),
+            ),
+            board(
+                "handle",
+                Vec3::new(0.03, 0.48, -0.07),
+                Vec3::new(0.03, 0.02, 0.02),
+            ),
         ],
     };
     let joint = |name: &str, kind, child: &str, origin, axis, upper| JointSpec {
@@ -92,7 +150,14 @@ pub fn cabinet() -> ObjectSpec {
                 Vec3::X,
                 0.3,
             ),
-            joint("door_hinge", JointKind::Revolute, "door", HINGE, -Vec3::Z, 1.57),
+            joint(
+                "door_hinge",
+                JointKind::Revolute,
+                "door",
+                HINGE,
+                -Vec3::Z,
+                1.57,
+            ),
         ],
     }
 }
