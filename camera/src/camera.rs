@@ -173,7 +173,7 @@ impl Camera {
     #[must_use]
     pub fn project_camera(&self, point_camera: Vec3) -> Option<(f32, f32, f32)> {
         let depth_m = -point_camera.z;
-        if !(depth_m > 0.0) {
+        if depth_m.is_nan() || depth_m <= 0.0 {
             return None;
         }
         let f = self.focal_px();

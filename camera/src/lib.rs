@@ -10,7 +10,7 @@
 //! - [`views`]: the paper's five frontal views ([`frontal_view`],
 //!   [`VIEW_YAWS_DEG`]) and [`distance_to_frame`].
 //! - [`depth`]: [`DepthImage`], z-depth in metres plus a label per pixel.
-//! - [`render`]: [`render()`] by "rect splatting": each shape is ray cast only
+//! - [`mod@render`]: [`render()`] by "rect splatting": each shape is ray cast only
 //!   over the pixels its projected bounding box covers, in parallel bands.
 //! - [`cloud`]: [`PointCloud`] from [`back_project`], voxel downsampling, PLY.
 //! - [`tsdf`]: [`Tsdf`], the truncated signed distance grid the policy sees.

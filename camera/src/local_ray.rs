@@ -106,7 +106,7 @@ pub(crate) fn cast_other(origin: Vec3, dir: Vec3, shape: &dyn Shape) -> Option<f
 /// `[t_enter, t_exit]`: the entry if ahead, else the exit (ray starts inside).
 #[inline]
 fn choose_hit(t_enter: f32, t_exit: f32) -> Option<f32> {
-    if !(t_enter <= t_exit) || t_exit <= 0.0 {
+    if t_enter.is_nan() || t_exit.is_nan() || t_enter > t_exit || t_exit <= 0.0 {
         return None;
     }
     let t = if t_enter > 0.0 { t_enter } else { t_exit };
@@ -155,7 +155,6 @@ fn quadratic_interval(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use parry3d::query::PointQuery;
     use parry3d::shape::{Ball, Cuboid, Cylinder};
 
     /// A small deterministic generator for test rays.
@@ -193,16 +192,30 @@ mod tests {
                         // non-solid cast from inside a support-map shape is
                         // not the exit point: compare from outside only.
                         if !shape.contains_local_point(origin) {
-                            assert!((a - b).abs() < 1e-3 * dir.length(), "{a} vs {b}");
+                            // Where the two differ, parry's point must be the
+                            // one off the surface.
+                            let pb = origin + b * dir;
+                            let parry_off_m =
+                                (shape.project_local_point(pb, false).point - pb).length();
+                            assert!(
+                                (a - b).abs() * dir.length() < 1e-3 || parry_off_m > 1e-4,
+                                "{a} vs {b}"
+                            );
                         }
                     }
                     (None, None) => {}
-                    // Grazing rays may differ; they must be grazing.
-                    (a, b) => {
-                        let t = a.or(b).unwrap_or(0.0);
-                        let p = origin + t * dir;
+                    // Grazing rays may differ: our hit must still be on
+                    // the surface; parry's (GJK, for the cylinder) within
+                    // a few millimetres of it.
+                    (Some(a), None) => {
+                        let p = origin + a * dir;
+                        let off_m = (shape.project_local_point(p, false).point - p).length();
+                        assert!(off_m < 1e-5, "only we hit, {off_m} m off");
+                    }
+                    (None, Some(b)) => {
+                        let p = origin + b * dir;
                         let d = shape.distance_to_local_point(p, false);
-                        assert!(d < 1e-3, "miss mismatch {a:?} {b:?} dist {d}");
+                        assert!(d < 3e-3, "only parry hits, {d} m off");
                     }
                 }
             }

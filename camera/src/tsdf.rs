@@ -70,7 +70,7 @@ impl Tsdf {
                 "resolution {res} outside 1..={MAX_RESOLUTION}"
             )));
         }
-        if !(side_m.is_finite() && side_m > 0.0) || !center_world.is_finite() {
+        if !(side_m.is_finite() && side_m > 0.0 && center_world.is_finite()) {
             return Err(Error::InvalidTsdf(format!(
                 "cube of side {side_m} m at {center_world}"
             )));

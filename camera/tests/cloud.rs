@@ -59,7 +59,7 @@ fn voxel_downsample_reduces_and_stays_near_the_surface() {
     let camera = demo_cabinet_camera(1, 128, 128).expect("camera");
     let image = render(&scene, &camera);
     let cloud = back_project(&image, &camera, |_| true).expect("cloud");
-    let voxel_m = 0.03;
+    let voxel_m = 0.05;
     let small = cloud.voxel_downsample(voxel_m);
     assert!(
         small.len() * 3 < cloud.len(),

@@ -56,7 +56,7 @@ impl Action {
         if !self.point.is_finite() {
             return Err(ActionError::NotFinite("point p"));
         }
-        if !Vec3::from(self.rotation.xyz()).is_finite() || !self.rotation.w.is_finite() {
+        if !self.rotation.is_finite() {
             return Err(ActionError::NotFinite("rotation R"));
         }
         if !self.direction.is_finite() {

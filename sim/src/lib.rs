@@ -15,14 +15,18 @@
 //! - [`gripper`]: the floating Franka-like hand.
 //! - [`action`], [`episode`]: the primitive and [`execute`].
 //! - [`observe`]: cameras around an object, depth, point cloud, TSDF.
+//! - [`random_policy`]: uniform random actions (round 0, the random baseline).
+//! - [`bench`]: the measured workloads behind `actaim bench sim`.
 
 pub mod action;
+pub mod bench;
 pub mod config;
 pub mod episode;
 pub mod error;
 pub mod gripper;
 pub mod model;
 pub mod observe;
+pub mod random_policy;
 pub mod scene;
 
 pub use action::{Action, ActionError};

@@ -2,7 +2,6 @@
 //! physics tests keep their meaning when the generators change.
 
 #![allow(clippy::unwrap_used)]
-
 #![allow(dead_code)]
 
 use actaim_objects::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};

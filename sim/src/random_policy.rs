@@ -1,0 +1,68 @@
+//! The random interaction policy: the paper's round 0 of data collection and
+//! the "random" baseline. A point uniform over the visible object points, an
+//! orientation uniform among those whose approach goes into the visible
+//! surface (away from the camera), and a direction F uniform on the sphere.
+
+use glam::{Quat, Vec3};
+use rand::Rng;
+
+use crate::action::{Action, rotation_from_approach};
+
+/// A unit vector uniform on the sphere.
+pub fn uniform_unit<R: Rng + ?Sized>(rng: &mut R) -> Vec3 {
+    loop {
+        let v = Vec3::new(
+            rng.random_range(-1.0..=1.0),
+            rng.random_range(-1.0..=1.0),
+            rng.random_range(-1.0..=1.0),
+        );
+        let n2 = v.length_squared();
+        if n2 > 1e-4 && n2 <= 1.0 {
+            return v / n2.sqrt();
+        }
+    }
+}
+
+/// A random action on `points_world` (non-empty) seen from `eye_world`;
+/// `None` when there is no point to act on.
+pub fn random_action<R: Rng + ?Sized>(
+    points_world: &[Vec3],
+    eye_world: Vec3,
+    rng: &mut R,
+) -> Option<Action> {
+    if points_world.is_empty() {
+        return None;
+    }
+    let point = points_world[rng.random_range(0..points_world.len())];
+    let into_surface = (point - eye_world).normalize_or_zero();
+    let mut approach = uniform_unit(rng);
+    if approach.dot(into_surface) < 0.0 {
+        approach = -approach;
+    }
+    let hint = uniform_unit(rng);
+    let rotation: Quat = rotation_from_approach(approach, hint);
+    Some(Action::new(point, rotation, uniform_unit(rng)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn samples_are_valid_seeded_and_face_the_surface() {
+        let pts = [Vec3::new(0.3, 0.0, 0.5), Vec3::new(0.3, 0.2, 0.4)];
+        let eye = Vec3::new(2.0, 0.0, 1.0);
+        let mut a = ChaCha8Rng::seed_from_u64(7);
+        let mut b = ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..100 {
+            let x = random_action(&pts, eye, &mut a).unwrap();
+            assert_eq!(Some(x), random_action(&pts, eye, &mut b));
+            assert!(x.validate().is_ok());
+            assert!(pts.contains(&x.point));
+            assert!(x.approach_axis().dot(x.point - eye) >= 0.0);
+        }
+        assert!(random_action(&[], eye, &mut a).is_none());
+    }
+}

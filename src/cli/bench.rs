@@ -1,0 +1,70 @@
+//! `actaim bench`: the hot paths measured on one core, as a table or JSON.
+
+use std::time::Duration;
+
+use actaim_sim::bench::run_sim_bench;
+use clap::Subcommand;
+use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Episodes, depth images and TSDF fusion per second on one core.
+    Sim {
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Seconds spent on each measurement.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
+}
+
+pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
+    match cmd {
+        BenchCommand::Sim { json, seconds } => {
+            let r = run_sim_bench(Duration::from_secs_f64(seconds.max(0.05)))?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+                return Ok(());
+            }
+            let mut t = Table::new();
+            t.load_preset(UTF8_FULL_CONDENSED);
+            t.set_header(["measure (one core)", "value", "target"]);
+            t.add_row([
+                "cabinet episodes / s".to_string(),
+                format!("{:.0}", r.episodes_per_s),
+                ">= 150".into(),
+            ]);
+            t.add_row([
+                "depth 128x128 images / s".to_string(),
+                format!("{:.0}", r.depth128_images_per_s),
+                ">= 1000".into(),
+            ]);
+            t.add_row([
+                "depth 320x320 images / s".to_string(),
+                format!("{:.0}", r.depth320_images_per_s),
+                "-".into(),
+            ]);
+            t.add_row([
+                "baseline: brute-force depth 128 / s".to_string(),
+                format!(
+                    "{:.0} (x{:.1} slower)",
+                    r.depth128_bruteforce_images_per_s,
+                    r.depth128_images_per_s / r.depth128_bruteforce_images_per_s
+                ),
+                "-".into(),
+            ]);
+            t.add_row([
+                "TSDF fusion, 128 view into 40^3 (ms)".to_string(),
+                format!("{:.3}", r.tsdf_view_ms),
+                "<= 1".into(),
+            ]);
+            println!("{t}");
+            println!(
+                "scene: {} shapes; benchmark episode opened the drawer: {}",
+                r.scene_shapes, r.episode_succeeds
+            );
+            Ok(())
+        }
+    }
+}

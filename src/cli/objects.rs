@@ -1,0 +1,197 @@
+//! `actaim objects`: list the library, render an object, export and load URDF.
+
+use std::path::PathBuf;
+
+use actaim_camera::{save_depth_colormap_png, save_depth_png16};
+use actaim_objects::Category;
+use actaim_objects::library::{all_objects, object, summaries};
+use actaim_objects::urdf_export::export_urdf;
+use actaim_sim::{Framing, ObjectModel, ObserveConfig, Scene, SimConfig, observe};
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+
+use super::select::ObjectArgs;
+
+#[derive(Subcommand, Debug)]
+pub enum ObjectsCommand {
+    /// A table of categories, instances, DoFs, modes and splits.
+    List {
+        /// One JSON array instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Render one object, state and view to a depth picture.
+    Render(RenderArgs),
+    /// Write objects as URDF (DIR/<name>/mobility.urdf).
+    ExportUrdf {
+        /// Only this category (default: the whole library).
+        #[arg(long)]
+        category: Option<Category>,
+        /// Only this instance (with --category).
+        #[arg(long, requires = "category")]
+        instance: Option<u32>,
+        /// Output folder.
+        dir: PathBuf,
+    },
+    /// Load and validate a URDF; print its joints.
+    LoadUrdf {
+        /// The URDF file.
+        path: PathBuf,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    object: ObjectArgs,
+    /// Colour-mapped depth picture (PNG).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also the 16-bit depth in millimetres (PNG).
+    #[arg(long)]
+    depth16: Option<PathBuf>,
+    /// Also the object's point cloud (PLY).
+    #[arg(long)]
+    ply: Option<PathBuf>,
+    /// Image side in pixels.
+    #[arg(long, default_value_t = 128)]
+    size: u32,
+}
+
+pub fn run(cmd: ObjectsCommand) -> anyhow::Result<()> {
+    match cmd {
+        ObjectsCommand::List { json } => list(json),
+        ObjectsCommand::Render(a) => render(&a),
+        ObjectsCommand::ExportUrdf {
+            category,
+            instance,
+            dir,
+        } => export(category, instance, &dir),
+        ObjectsCommand::LoadUrdf { path } => load(&path),
+    }
+}
+
+fn list(json: bool) -> anyhow::Result<()> {
+    let rows = summaries();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    let mut table = Table::new();
+    table.load_preset(UTF8_FULL_CONDENSED);
+    table.set_header([
+        "category",
+        "instance",
+        "name",
+        "states",
+        "dofs",
+        "modes",
+        "joints",
+        "split by state",
+    ]);
+    for r in &rows {
+        let splits: Vec<&str> = r.split.iter().map(|s| s.name()).collect();
+        table.add_row([
+            r.category.to_string(),
+            r.instance.to_string(),
+            r.name.clone(),
+            r.states.to_string(),
+            r.dofs.to_string(),
+            r.modes.to_string(),
+            r.joints.join(" "),
+            splits.join(" "),
+        ]);
+    }
+    println!("{table}");
+    println!(
+        "{} objects, {} with their states",
+        rows.len(),
+        rows.iter().map(|r| r.states as usize).sum::<usize>()
+    );
+    Ok(())
+}
+
+fn render(a: &RenderArgs) -> anyhow::Result<()> {
+    let sim = SimConfig::default();
+    let mut obs = ObserveConfig::default();
+    obs.camera.width = a.size;
+    obs.camera.height = a.size;
+    let model = a.object.model(&sim)?;
+    let scene = Scene::new(&model, a.object.state, &sim)?;
+    let framing = Framing::of(&model, &sim, &obs)?;
+    let o = observe(&scene, &framing, a.object.view, &[a.object.view], &obs)?;
+    save_depth_colormap_png(&a.out, &o.depth)?;
+    println!(
+        "{}: {} object pixels -> {}",
+        model.spec.name,
+        o.depth.hit_count(),
+        a.out.display()
+    );
+    if let Some(p) = &a.depth16 {
+        save_depth_png16(p, &o.depth)?;
+        println!("16-bit depth (mm) -> {}", p.display());
+    }
+    if let Some(p) = &a.ply {
+        o.cloud.write_ply(p)?;
+        println!("{} points -> {}", o.cloud.len(), p.display());
+    }
+    Ok(())
+}
+
+fn export(
+    category: Option<Category>,
+    instance: Option<u32>,
+    dir: &std::path::Path,
+) -> anyhow::Result<()> {
+    let specs = match (category, instance) {
+        (Some(c), Some(i)) => vec![object(c, i)?],
+        (Some(c), None) => all_objects()
+            .into_iter()
+            .filter(|s| s.category == Some(c))
+            .collect(),
+        _ => all_objects(),
+    };
+    for spec in &specs {
+        let path = export_urdf(spec, dir)?;
+        tracing::debug!(path = %path.display(), "wrote");
+    }
+    println!("wrote {} URDF files under {}", specs.len(), dir.display());
+    Ok(())
+}
+
+fn load(path: &std::path::Path) -> anyhow::Result<()> {
+    let sim = SimConfig::default();
+    let model = ObjectModel::from_urdf_file(path, &sim)
+        .with_context(|| format!("loading {}", path.display()))?;
+    let scene = Scene::new(&model, 0, &sim)?;
+    let spec = &model.spec;
+    println!(
+        "{}: {} links, {} joints, {} DoFs",
+        spec.name,
+        spec.links.len(),
+        spec.joints.len(),
+        spec.dof_count()
+    );
+    let mut table = Table::new();
+    table.load_preset(UTF8_FULL_CONDENSED);
+    table.set_header([
+        "joint", "type", "parent", "child", "lower", "upper", "damping", "friction",
+    ]);
+    for j in &spec.joints {
+        table.add_row([
+            j.name.clone(),
+            format!("{:?}", j.kind).to_lowercase(),
+            j.parent.clone(),
+            j.child.clone(),
+            format!("{:.3}", j.lower),
+            format!("{:.3}", j.upper),
+            format!("{:.2}", j.damping),
+            format!("{:.2}", j.friction),
+        ]);
+    }
+    println!("{table}");
+    let (lo, hi) = scene.object_bounds();
+    println!("bounds: {lo:.3} .. {hi:.3}");
+    Ok(())
+}
