@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::scene::LABEL_BACKGROUND;
 
 /// The label [`load_depth_png16`] gives every hit pixel.
-pub const LABEL_LOADED_HIT: u16 = 1;
+pub const LABEL_LOADED_HIT: u16 = crate::scene::LABEL_OBJECT;
 
 /// Writes a 16-bit grayscale PNG of the depth in millimetres: 0 = no hit;
 /// hits are rounded and clamped to `1..=65535` mm, so a hit never reads back
@@ -42,7 +42,7 @@ pub fn save_depth_png16(path: impl AsRef<Path>, image: &DepthImage) -> Result<()
 
 /// Reads a PNG written by [`save_depth_png16`]: depth in metres from 16-bit
 /// millimetres. The file holds no labels, so hit pixels are labelled
-/// [`LABEL_LOADED_HIT`] (1) and the rest [`LABEL_BACKGROUND`] (0).
+/// [`LABEL_LOADED_HIT`] (the object label, 2) and the rest [`LABEL_BACKGROUND`] (0).
 ///
 /// # Errors
 /// [`Error::Image`] if the file cannot be read or decoded,
@@ -84,6 +84,17 @@ pub fn load_depth_png16(path: impl AsRef<Path>) -> Result<DepthImage> {
 pub fn save_depth_colormap_png(path: impl AsRef<Path>, image: &DepthImage) -> Result<()> {
     let path = path.as_ref();
     check_writable(image)?;
+    depth_colormap(image)?
+        .save_with_format(path, ImageFormat::Png)
+        .map_err(|source| image_error(path, source))
+}
+
+/// The false-colour picture of [`save_depth_colormap_png`], in memory (for
+/// contact sheets and plots).
+///
+/// # Errors
+/// [`Error::ImageMismatch`] if the image's buffers are inconsistent.
+pub fn depth_colormap(image: &DepthImage) -> Result<ImageBuffer<Rgb<u8>, Vec<u8>>> {
     let (lo, hi) = image.depth_range_m().unwrap_or((0.0, 1.0));
     let span = hi - lo;
     let mut rgb = Vec::with_capacity(image.pixel_count() * 3);
@@ -96,11 +107,8 @@ pub fn save_depth_colormap_png(path: impl AsRef<Path>, image: &DepthImage) -> Re
             rgb.extend_from_slice(&[0, 0, 0]);
         }
     }
-    let buffer = ImageBuffer::<Rgb<u8>, _>::from_raw(image.width, image.height, rgb)
-        .ok_or_else(|| mismatch(image))?;
-    buffer
-        .save_with_format(path, ImageFormat::Png)
-        .map_err(|source| image_error(path, source))
+    ImageBuffer::<Rgb<u8>, _>::from_raw(image.width, image.height, rgb)
+        .ok_or_else(|| mismatch(image))
 }
 
 /// Refuses images that cannot be encoded.

@@ -7,6 +7,13 @@ use parry3d::shape::SharedShape;
 
 /// The label of a pixel whose ray hit nothing.
 pub const LABEL_BACKGROUND: u16 = 0;
+/// actaim's label of the gripper's pixels.
+pub const LABEL_GRIPPER: u16 = 1;
+/// actaim's label of object pixels in an observation. The simulator renders
+/// one label per object link (`LABEL_OBJECT + link`, ground truth) and
+/// collapses them to this one before anything reaches the learner: a depth
+/// camera with a foreground mask sees the object, not its parts.
+pub const LABEL_OBJECT: u16 = 2;
 
 /// One shape to render.
 #[derive(Clone)]

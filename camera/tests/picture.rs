@@ -21,7 +21,14 @@ fn png16_round_trip_within_a_millimetre() {
         let (a, b) = (image.depth_m[k], loaded.depth_m[k]);
         assert_eq!(a > 0.0, b > 0.0);
         assert!((a - b).abs() <= 0.0005 + 1e-6, "{a} vs {b}");
-        assert_eq!(loaded.label[k], u16::from(a > 0.0));
+        assert_eq!(
+            loaded.label[k],
+            if a > 0.0 {
+                actaim_camera::picture::LABEL_LOADED_HIT
+            } else {
+                0
+            }
+        );
     }
 }
 

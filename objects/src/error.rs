@@ -6,12 +6,12 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (in the message, not chained, so it is said once).
+        cause: std::io::Error,
     },
     /// A URDF is malformed or uses something the simulator does not support.
     /// `element` names the offending element, e.g. `joint 'door_hinge'`.

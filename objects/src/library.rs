@@ -34,7 +34,8 @@ pub struct ObjectSummary {
 pub fn object(category: Category, instance: u32) -> Result<ObjectSpec> {
     generate(category, instance).ok_or_else(|| {
         Error::UnknownObject(format!(
-            "{category} instance {instance} (instances are 0..{INSTANCES_PER_CATEGORY})"
+            "{category} instance {instance} (instances are 0-{})",
+            INSTANCES_PER_CATEGORY - 1
         ))
     })
 }

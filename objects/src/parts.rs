@@ -375,29 +375,10 @@ pub fn mass_from_volume(shapes: &[ShapeSpec], density_kg_per_m3: f32) -> f32 {
     (volume * density_kg_per_m3).clamp(MASS_RANGE_KG.0, MASS_RANGE_KG.1)
 }
 
-/// Axis-aligned bounds `(min, max)` of a shape in its link frame
-/// (conservative for rotated shapes; meshes give their origin).
+/// Axis-aligned bounds `(min, max)` of a shape in its link frame (see
+/// [`ShapeSpec::bounds`]).
 pub fn shape_bounds(shape: &ShapeSpec) -> (Vec3, Vec3) {
-    let half = match shape.geometry {
-        Geometry::Box { size } => size * 0.5,
-        Geometry::Cylinder { radius, length } => Vec3::new(radius, radius, 0.5 * length),
-        Geometry::Sphere { radius } => Vec3::splat(radius),
-        Geometry::Mesh { .. } => Vec3::ZERO,
-    };
-    let rot = shape.origin.rotation();
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    for i in 0..8 {
-        let corner = Vec3::new(
-            if i & 1 == 0 { -half.x } else { half.x },
-            if i & 2 == 0 { -half.y } else { half.y },
-            if i & 4 == 0 { -half.z } else { half.z },
-        );
-        let p = shape.origin.xyz + rot * corner;
-        lo = lo.min(p);
-        hi = hi.max(p);
-    }
-    (lo, hi)
+    shape.bounds()
 }
 
 /// Bounds of several shapes (`None` when there are none).

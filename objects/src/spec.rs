@@ -130,6 +130,24 @@ pub struct JointSpec {
     pub friction: f32,
 }
 
+impl ShapeSpec {
+    /// Axis-aligned bounds `(min, max)` in the link frame (exact for boxes
+    /// at any rotation; meshes, whose vertices are not loaded here, count as
+    /// their origin).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let half = match self.geometry {
+            Geometry::Box { size } => size * 0.5,
+            Geometry::Cylinder { radius, length } => Vec3::new(radius, radius, 0.5 * length),
+            Geometry::Sphere { radius } => Vec3::splat(radius),
+            Geometry::Mesh { .. } => Vec3::ZERO,
+        };
+        let m = glam::Mat3::from_quat(self.origin.rotation());
+        // Extent of the rotated box: |R| * half.
+        let ext = m.x_axis.abs() * half.x + m.y_axis.abs() * half.y + m.z_axis.abs() * half.z;
+        (self.origin.xyz - ext, self.origin.xyz + ext)
+    }
+}
+
 impl JointSpec {
     /// Whether this joint is a degree of freedom.
     pub fn is_dof(&self) -> bool {

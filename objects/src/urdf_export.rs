@@ -66,15 +66,15 @@ pub fn to_urdf_string(spec: &ObjectSpec) -> Result<String> {
 /// its path.
 pub fn export_urdf(spec: &ObjectSpec, dir: &Path) -> Result<PathBuf> {
     let folder = dir.join(&spec.name);
-    std::fs::create_dir_all(&folder).map_err(|source| Error::Io {
+    std::fs::create_dir_all(&folder).map_err(|cause| Error::Io {
         path: folder.clone(),
-        source,
+        cause,
     })?;
     let path = folder.join("mobility.urdf");
     let text = to_urdf_string(spec)?;
-    std::fs::write(&path, text).map_err(|source| Error::Io {
+    std::fs::write(&path, text).map_err(|cause| Error::Io {
         path: path.clone(),
-        source,
+        cause,
     })?;
     Ok(path)
 }
@@ -123,34 +123,13 @@ fn link_to_urdf(link: &LinkSpec) -> urdf_rs::Link {
     }
 }
 
-/// Axis-aligned bounds of a link's shapes in the link frame (a mesh counts
-/// as a 0.1 m cube at its origin: its vertices are not loaded here).
+/// Axis-aligned bounds of a link's shapes in the link frame.
 pub fn link_bounds(link: &LinkSpec) -> (Vec3, Vec3) {
-    let mut min = Vec3::splat(f32::INFINITY);
-    let mut max = Vec3::splat(f32::NEG_INFINITY);
-    for shape in &link.shapes {
-        let half = match shape.geometry {
-            Geometry::Box { size } => size * 0.5,
-            Geometry::Cylinder { radius, length } => Vec3::new(radius, radius, length * 0.5),
-            Geometry::Sphere { radius } => Vec3::splat(radius),
-            Geometry::Mesh { .. } => Vec3::splat(0.05),
-        };
-        let rot = shape.origin.rotation();
-        // Bounds of the rotated box: |R| * half.
-        let m = glam::Mat3::from_quat(rot);
-        let ext = Vec3::new(
-            m.x_axis.x.abs() * half.x + m.y_axis.x.abs() * half.y + m.z_axis.x.abs() * half.z,
-            m.x_axis.y.abs() * half.x + m.y_axis.y.abs() * half.y + m.z_axis.y.abs() * half.z,
-            m.x_axis.z.abs() * half.x + m.y_axis.z.abs() * half.y + m.z_axis.z.abs() * half.z,
-        );
-        min = min.min(shape.origin.xyz - ext);
-        max = max.max(shape.origin.xyz + ext);
-    }
-    if min.x > max.x {
-        (Vec3::ZERO, Vec3::ZERO)
-    } else {
-        (min, max)
-    }
+    link.shapes
+        .iter()
+        .map(|s| s.bounds())
+        .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+        .unwrap_or((Vec3::ZERO, Vec3::ZERO))
 }
 
 fn geometry_to_urdf(g: &Geometry) -> urdf_rs::Geometry {

@@ -42,9 +42,9 @@ pub struct UrdfObject {
 
 /// Reads and validates a URDF file; meshes resolve relative to its folder.
 pub fn load_urdf(path: &Path) -> Result<UrdfObject> {
-    let xml = std::fs::read_to_string(path).map_err(|source| Error::Io {
+    let xml = std::fs::read_to_string(path).map_err(|cause| Error::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     let mesh_dir = path
         .parent()
@@ -98,25 +98,37 @@ fn check_joint_types(xml: &str) -> std::result::Result<(), (String, String)> {
         "planar",
         "spherical",
     ];
-    for chunk in xml.split("<joint").skip(1) {
+    for chunk in strip_comments(xml).split("<joint").skip(1) {
+        // `<joint>` inside `<transmission>` names a joint and has no type:
+        // only typed tags are joint definitions.
         let tag = chunk.split('>').next().unwrap_or("");
         let name = attribute(tag, "name").unwrap_or("?");
-        match attribute(tag, "type") {
-            Some(t) if KNOWN.contains(&t) => {}
-            Some(t) => {
-                return Err((
-                    format!("joint '{name}'"),
-                    format!(
-                        "unknown joint type '{t}' (supported: revolute, continuous, prismatic, fixed)"
-                    ),
-                ));
-            }
-            None => {
-                return Err((format!("joint '{name}'"), "missing type attribute".into()));
-            }
+        if let Some(t) = attribute(tag, "type")
+            && !KNOWN.contains(&t)
+        {
+            return Err((
+                format!("joint '{name}'"),
+                format!(
+                    "unknown joint type '{t}' (supported: revolute, continuous, prismatic, fixed)"
+                ),
+            ));
         }
     }
     Ok(())
+}
+
+/// The XML without `<!-- ... -->` comments.
+fn strip_comments(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len());
+    let mut rest = xml;
+    while let Some(start) = rest.find("<!--") {
+        out.push_str(&rest[..start]);
+        rest = rest[start..]
+            .find("-->")
+            .map_or("", |end| &rest[start + end + 3..]);
+    }
+    out.push_str(rest);
+    out
 }
 
 fn attribute<'a>(tag: &'a str, key: &str) -> Option<&'a str> {
@@ -170,18 +182,21 @@ fn check_tree(robot: &urdf_rs::Robot) -> std::result::Result<String, (String, St
         .filter(|l| !parent_of.contains_key(l))
         .collect();
     let [root] = roots.as_slice() else {
-        return Err((
-            "robot".into(),
+        let message = if roots.is_empty() {
+            "every link has a parent: the joints form a cycle".to_string()
+        } else {
             format!(
                 "expected one root link, found {}: {}",
                 roots.len(),
                 roots.join(", ")
-            ),
-        ));
+            )
+        };
+        return Err(("robot".into(), message));
     };
-    // Walking up from every link must reach the root (no cycles).
-    for start in &links {
-        let mut at = *start;
+    // Walking up from every link must reach the root (no cycles). In file
+    // order, so that the error always names the same link.
+    for start in robot.links.iter().map(|l| l.name.as_str()) {
+        let mut at = start;
         for _ in 0..=links.len() {
             match parent_of.get(at) {
                 Some(p) => at = p,
@@ -215,6 +230,9 @@ fn clean_joint(joint: &mut urdf_rs::Joint) -> std::result::Result<(), String> {
             joint.limit.upper = f64::from(PI);
         }
         T::Revolute => {
+            if joint.limit.lower.is_nan() || joint.limit.upper.is_nan() {
+                return Err("limits must be numbers, got NaN".into());
+            }
             // URDF 1.2: an omitted limit is infinite; clamp like continuous.
             joint.limit.lower = joint.limit.lower.max(-f64::from(PI));
             joint.limit.upper = joint.limit.upper.min(f64::from(PI));

@@ -175,3 +175,27 @@ fn a_missing_file_is_an_io_error_naming_it() {
         "{e}"
     );
 }
+
+#[test]
+fn transmissions_and_comments_are_not_joints() {
+    let xml = with_joint(
+        r#"<!-- <joint name="old" type="ball"/> -->
+<joint name="j" type="prismatic"><parent link="base"/><child link="door"/><limit lower="0" upper="0.3" effort="1" velocity="1"/></joint>
+<transmission name="t"><joint name="j"><hardwareInterface>x</hardwareInterface></joint></transmission>"#,
+    );
+    let urdf = parse_urdf(&xml, Path::new("ok.urdf"), Path::new(".")).unwrap();
+    assert_eq!(urdf.spec.dof_count(), 1);
+}
+
+#[test]
+fn nan_limits_and_cycles_are_refused() {
+    let msg = err_of(&with_joint(
+        r#"<joint name="j" type="revolute"><parent link="base"/><child link="door"/><limit lower="nan" upper="1" effort="1" velocity="1"/></joint>"#,
+    ));
+    assert!(msg.contains("joint 'j'") && msg.contains("NaN"), "{msg}");
+    let msg = err_of(&with_joint(
+        r#"<joint name="a" type="fixed"><parent link="base"/><child link="door"/></joint>
+<joint name="b" type="fixed"><parent link="door"/><child link="base"/></joint>"#,
+    ));
+    assert!(msg.contains("cycle"), "{msg}");
+}

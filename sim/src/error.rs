@@ -13,7 +13,7 @@ pub enum Error {
     Camera(#[from] actaim_camera::Error),
     /// The action was rejected before anything was executed.
     #[error("invalid action: {0}")]
-    InvalidAction(#[from] ActionError),
+    InvalidAction(ActionError),
     /// The initial state index or the number of DoF positions is wrong.
     #[error("invalid state: {0}")]
     InvalidState(String),
@@ -28,6 +28,14 @@ pub enum Error {
         /// What failed.
         message: String,
     },
+}
+
+// By hand rather than `#[from]`: the cause is in the message already, and a
+// chained source would print it twice.
+impl From<ActionError> for Error {
+    fn from(e: ActionError) -> Self {
+        Error::InvalidAction(e)
+    }
 }
 
 /// Result with this crate's [`Error`].

@@ -63,6 +63,7 @@ impl ObjectModel {
 
     /// The model of a validated URDF.
     pub fn from_urdf(urdf: &UrdfObject, config: &SimConfig) -> Result<Self> {
+        check_meshes(urdf)?;
         let options = UrdfLoaderOptions {
             make_roots_fixed: true,
             enable_joint_collisions: false,
@@ -134,4 +135,37 @@ impl ObjectModel {
     pub fn dof_count(&self) -> usize {
         self.dofs.len()
     }
+}
+
+/// rapier3d-urdf silently drops a mesh it cannot read, which would leave a
+/// part out of the physics and the pictures: read every mesh first and name
+/// the one that fails.
+fn check_meshes(urdf: &UrdfObject) -> Result<()> {
+    for link in &urdf.robot.links {
+        for c in &link.collision {
+            let urdf_rs::Geometry::Mesh { filename, scale } = &c.geometry else {
+                continue;
+            };
+            let path = urdf.mesh_dir.join(filename);
+            let scale = scale.as_ref().map_or(glam::Vec3::ONE, |s| {
+                glam::Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32)
+            });
+            let fail = |message: String| {
+                Error::Object(actaim_objects::Error::Urdf {
+                    path: path.clone(),
+                    element: format!("link '{}'", link.name),
+                    message,
+                })
+            };
+            let shapes = rapier3d_meshloader::load_from_path(&path, &MeshConverter::TriMesh, scale)
+                .map_err(|e| fail(format!("mesh cannot be read: {e}")))?;
+            if shapes.is_empty() {
+                return Err(fail("mesh has no triangles".into()));
+            }
+            if let Some(Err(e)) = shapes.into_iter().find(|s| s.is_err()) {
+                return Err(fail(format!("mesh is broken: {e}")));
+            }
+        }
+    }
+    Ok(())
 }

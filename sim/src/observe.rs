@@ -2,15 +2,15 @@
 //! views, the object's point cloud, and the TSDF fused from one or more views.
 //!
 //! Framing (where the cameras stand, where the TSDF grid lies) is fixed per
-//! object instance: computed once from the object's bounds over all four
-//! initial states, so that every state and view of an instance is seen from
-//! the same place at the same scale, as with a fixed camera rig.
+//! object instance: placed once from the closed object (state 0), with room
+//! to spare for opened parts, so that every state and view of an instance is
+//! seen from the same place at the same scale, as with a fixed camera rig.
+//! (Bounds over every state would tell the learner how far parts open.)
 
 use actaim_camera::{
-    Camera, CameraConfig, DepthImage, PointCloud, Tsdf, TsdfConfig, back_project,
+    Camera, CameraConfig, DepthImage, LABEL_OBJECT, PointCloud, Tsdf, TsdfConfig, back_project,
     distance_to_frame, frontal_view, render,
 };
-use actaim_objects::state::STATES_PER_INSTANCE;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -53,22 +53,18 @@ pub struct Framing {
 }
 
 impl Framing {
-    /// The framing of `model`: bounds over all initial states.
+    /// The framing of `model`, from its closed state.
     pub fn of(model: &ObjectModel, sim: &SimConfig, observe: &ObserveConfig) -> Result<Self> {
-        let mut min = Vec3::splat(f32::INFINITY);
-        let mut max = Vec3::splat(f32::NEG_INFINITY);
-        for state in 0..STATES_PER_INSTANCE {
-            let (lo, hi) = Scene::new(model, state, sim)?.object_bounds();
-            min = min.min(lo);
-            max = max.max(hi);
-        }
+        let (min, max) = Scene::new(model, 0, sim)?.object_bounds();
         let extent = max - min;
         let radius = 0.5 * extent.length();
         Ok(Self {
             target_world: 0.5 * (min + max),
-            distance_m: distance_to_frame(radius.max(0.05), observe.camera.fov_y_rad()),
-            // 10 % margin so that surfaces never sit on the grid's border.
-            tsdf_side_m: 1.1 * extent.max_element().max(0.05),
+            // A fifth more than the closed object needs: opened parts stay
+            // mostly in view.
+            distance_m: distance_to_frame(1.2 * radius.max(0.05), observe.camera.fov_y_rad()),
+            // Half again the largest extent, so opened parts stay in the grid.
+            tsdf_side_m: 1.5 * extent.max_element().max(0.05),
         })
     }
 
@@ -99,9 +95,30 @@ pub fn is_object_label(label: u16) -> bool {
     label >= LABEL_FIRST_LINK
 }
 
-/// Renders view `view` of the scene; the gripper is in the picture only when
-/// `with_gripper` (the view after an interaction is taken without it).
+/// Renders view `view` of the scene as the robot sees it: depth, and per
+/// pixel background, gripper or object ([`LABEL_OBJECT`], parts not told
+/// apart). The gripper is in the picture only when `with_gripper` (the view
+/// after an interaction is taken without it).
 pub fn render_view(
+    scene: &Scene,
+    framing: &Framing,
+    view: usize,
+    config: &ObserveConfig,
+    with_gripper: bool,
+) -> Result<(Camera, DepthImage)> {
+    let (camera, mut image) = render_view_with_links(scene, framing, view, config, with_gripper)?;
+    for l in &mut image.label {
+        if is_object_label(*l) {
+            *l = LABEL_OBJECT;
+        }
+    }
+    Ok((camera, image))
+}
+
+/// As [`render_view`], but object pixels keep their link's label
+/// (`LABEL_FIRST_LINK + link`): part segmentation, ground truth for tests and
+/// evaluation only.
+pub fn render_view_with_links(
     scene: &Scene,
     framing: &Framing,
     view: usize,

@@ -6,7 +6,60 @@
 use glam::{Quat, Vec3};
 use rand::Rng;
 
-use crate::action::{Action, rotation_from_approach};
+use crate::action::{Action, ActionError, rotation_from_approach};
+use crate::config::SimConfig;
+use crate::episode::{Outcome, execute};
+use crate::error::{Error, Result};
+use crate::model::ObjectModel;
+use crate::scene::Scene;
+
+/// How often a random action whose start pose lies inside the object is
+/// redrawn before giving up (the public ActAIM code rejects such samples too).
+pub const MAX_REDRAWS: usize = 10;
+
+/// One random trial: the action executed (if any) and how many were redrawn.
+#[derive(Clone, Debug)]
+pub struct RandomTrial {
+    /// The executed action and its outcome; `None` when every draw started
+    /// inside the object or nothing was visible.
+    pub executed: Option<(Action, Outcome)>,
+    /// Draws rejected because the gripper would have started inside the object.
+    pub rejected: usize,
+}
+
+/// Draws random actions on `points_world` until one can start outside the
+/// object (at most [`MAX_REDRAWS`] + 1 draws) and executes it in a fresh
+/// scene of `model` in `state`.
+pub fn random_trial<R: Rng + ?Sized>(
+    model: &ObjectModel,
+    state: u32,
+    config: &SimConfig,
+    points_world: &[Vec3],
+    eye_world: Vec3,
+    rng: &mut R,
+) -> Result<RandomTrial> {
+    let mut rejected = 0;
+    for _ in 0..=MAX_REDRAWS {
+        let Some(action) = random_action(points_world, eye_world, rng) else {
+            break;
+        };
+        let mut scene = Scene::new(model, state, config)?;
+        match execute(&mut scene, &action) {
+            Ok(outcome) => {
+                return Ok(RandomTrial {
+                    executed: Some((action, outcome)),
+                    rejected,
+                });
+            }
+            Err(Error::InvalidAction(ActionError::StartInsideObject(_))) => rejected += 1,
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(RandomTrial {
+        executed: None,
+        rejected,
+    })
+}
 
 /// A unit vector uniform on the sphere.
 pub fn uniform_unit<R: Rng + ?Sized>(rng: &mut R) -> Vec3 {

@@ -11,10 +11,11 @@ use crate::error::{Error, Result};
 use crate::gripper::Gripper;
 use crate::model::ObjectModel;
 
-/// Pixel label of the gripper; object link `k` is labelled `LABEL_FIRST_LINK + k`.
-pub const LABEL_GRIPPER: u16 = 1;
-/// Pixel label of the object's first link (the base).
-pub const LABEL_FIRST_LINK: u16 = 2;
+pub use actaim_camera::LABEL_GRIPPER;
+/// Pixel label of the object's first link (the base) in a raw render; link
+/// `k` is `LABEL_FIRST_LINK + k`. Per-link labels are ground truth:
+/// [`crate::observe`] collapses them to [`actaim_camera::LABEL_OBJECT`].
+pub const LABEL_FIRST_LINK: u16 = actaim_camera::LABEL_OBJECT;
 
 /// An object shape placed in the world (see [`Scene::object_shapes`]).
 #[derive(Clone)]
@@ -57,7 +58,8 @@ impl Scene {
     pub fn new(model: &ObjectModel, state: u32, config: &SimConfig) -> Result<Self> {
         if state >= STATES_PER_INSTANCE {
             return Err(Error::InvalidState(format!(
-                "state {state} does not exist (states are 0..{STATES_PER_INSTANCE})"
+                "state {state} does not exist (states are 0-{})",
+                STATES_PER_INSTANCE - 1
             )));
         }
         Self::with_fractions(model, &state_fractions(state, model.dof_count()), config)
@@ -111,7 +113,7 @@ impl Scene {
         let mut collider_sources = Vec::new();
         for (robot_link, link) in handles.links.iter().enumerate() {
             let spec_link = model.link_of_robot_link[robot_link];
-            let label = LABEL_FIRST_LINK + spec_link as u16;
+            let label = LABEL_FIRST_LINK.saturating_add(spec_link.min(u16::MAX as usize) as u16);
             let one_to_one = link.colliders.len() == model.spec.links[spec_link].shapes.len();
             for (i, c) in link.colliders.iter().enumerate() {
                 object_colliders.push((c.handle, label));

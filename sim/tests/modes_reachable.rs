@@ -99,8 +99,7 @@ fn candidates(scene: &Scene, spec: &ObjectSpec, mode: Mode) -> Vec<Action> {
         let longest = (0..3).max_by(|a, b| half[*a].total_cmp(&half[*b])).unwrap();
         let offsets = [0.0f32, 0.5, -0.5];
         for &off in &offsets {
-            let c = s.world_from_shape
-                * (local_center + Vec3::AXES[longest] * half[longest] * off);
+            let c = s.world_from_shape * (local_center + Vec3::AXES[longest] * half[longest] * off);
             let m = motion(c);
             if m == Vec3::ZERO {
                 continue;

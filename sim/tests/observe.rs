@@ -50,6 +50,19 @@ fn every_view_sees_the_object_and_the_cloud_lies_within_its_bounds() {
         let o = observe(&scene, &framing, view, &[view], &obs).unwrap();
         assert!(o.depth.hit_count() > 500, "view {view}");
         assert!(o.cloud.len() > 100, "view {view}: {} points", o.cloud.len());
+        // Observations tell object from background, not one part from another.
+        assert!(
+            o.depth
+                .label
+                .iter()
+                .all(|&l| l == 0 || l == actaim_camera::LABEL_OBJECT)
+        );
+        assert!(
+            o.cloud
+                .labels
+                .iter()
+                .all(|&l| l == actaim_camera::LABEL_OBJECT)
+        );
         for p in &o.cloud.points_world {
             assert!(
                 p.cmpge(lo - 0.02).all() && p.cmple(hi + 0.02).all(),

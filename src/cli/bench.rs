@@ -22,7 +22,10 @@ pub enum BenchCommand {
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
         BenchCommand::Sim { json, seconds } => {
-            let r = run_sim_bench(Duration::from_secs_f64(seconds.max(0.05)))?;
+            if !(seconds.is_finite() && (0.01..=600.0).contains(&seconds)) {
+                anyhow::bail!("--seconds must be between 0.01 and 600, got {seconds}");
+            }
+            let r = run_sim_bench(Duration::from_secs_f64(seconds))?;
             if json {
                 println!("{}", serde_json::to_string(&r)?);
                 return Ok(());

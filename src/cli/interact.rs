@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use actaim_camera::save_depth_colormap_png;
 use actaim_sim::action::rotation_from_approach;
-use actaim_sim::random_policy::random_action;
+use actaim_sim::random_policy::random_trial;
 use actaim_sim::{Action, Framing, ObserveConfig, Scene, SimConfig, execute, observe, render_view};
-use anyhow::Context;
+use anyhow::{Context, bail};
 use clap::Args;
 use glam::{Quat, Vec3};
 use rand::SeedableRng;
@@ -21,16 +21,16 @@ pub struct InteractArgs {
     object: ObjectArgs,
     /// The point p (x,y,z, metres, world frame). Without it, a random
     /// action on the visible object points is drawn from --seed.
-    #[arg(long, value_parser = parse_vec3, requires = "direction")]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, requires = "direction")]
     point: Option<Vec3>,
     /// The gripper's approach axis (x,y,z); default: from the camera.
-    #[arg(long, value_parser = parse_vec3, conflicts_with = "quat")]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, conflicts_with = "quat", requires = "point")]
     approach: Option<Vec3>,
     /// The gripper orientation R as a quaternion x,y,z,w.
-    #[arg(long, value_parser = parse_quat)]
+    #[arg(long, value_parser = parse_quat, allow_hyphen_values = true, requires = "point")]
     quat: Option<Quat>,
     /// The move direction F (x,y,z, unit).
-    #[arg(long, value_parser = parse_vec3)]
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true, requires = "point")]
     direction: Option<Vec3>,
     /// Seed of the random action when no --point is given.
     #[arg(long, default_value_t = 0)]
@@ -48,26 +48,45 @@ pub fn run(a: InteractArgs) -> anyhow::Result<()> {
     let framing = Framing::of(&model, &sim, &obs)?;
     let before = observe(&scene, &framing, a.object.view, &[a.object.view], &obs)?;
     let eye = before.camera.eye_world();
-    let action = match (a.point, a.direction) {
+    let (_action, outcome) = match (a.point, a.direction) {
         (Some(point), Some(direction)) => {
             let rotation = match (a.quat, a.approach) {
                 (Some(q), _) => q,
-                (None, Some(ap)) => rotation_from_approach(ap, Vec3::Z),
+                (None, Some(ap)) => {
+                    if !ap.is_finite() || ap.length() < 1e-6 {
+                        bail!("--approach must be a finite non-zero vector, got {ap}");
+                    }
+                    rotation_from_approach(ap, Vec3::Z)
+                }
                 (None, None) => rotation_from_approach(point - eye, Vec3::Z),
             };
-            Action::new(point, rotation, direction)
+            let action = Action::new(point, rotation, direction);
+            print_action(&action);
+            (action, execute(&mut scene, &action)?)
         }
         _ => {
             let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
-            random_action(&before.cloud.points_world, eye, &mut rng)
-                .context("the object is not visible from this view")?
+            let trial = random_trial(
+                &model,
+                a.object.state,
+                &sim,
+                &before.cloud.points_world,
+                eye,
+                &mut rng,
+            )?;
+            let (action, outcome) = trial.executed.with_context(|| {
+                format!(
+                    "no random action could start outside the object ({} draws); try another --seed",
+                    trial.rejected
+                )
+            })?;
+            print_action(&action);
+            // The trial ran in a fresh scene; replay it here for the pictures.
+            let replay = execute(&mut scene, &action)?;
+            debug_assert_eq!(replay, outcome);
+            (action, replay)
         }
     };
-    println!(
-        "action: p = {:.3}, R = {:.4}, F = {:.3}",
-        action.point, action.rotation, action.direction
-    );
-    let outcome = execute(&mut scene, &action)?;
     let (_, after) = render_view(&scene, &framing, a.object.view, &obs, false)?;
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("creating {}", a.out_dir.display()))?;
@@ -96,4 +115,11 @@ pub fn run(a: InteractArgs) -> anyhow::Result<()> {
     }
     println!("pictures and outcome.json in {}", a.out_dir.display());
     Ok(())
+}
+
+fn print_action(action: &Action) {
+    println!(
+        "action: p = {:.3}, R = {:.4}, F = {:.3}",
+        action.point, action.rotation, action.direction
+    );
 }

@@ -7,7 +7,6 @@ use actaim_objects::Category;
 use actaim_objects::library::{all_objects, object, summaries};
 use actaim_objects::urdf_export::export_urdf;
 use actaim_sim::{Framing, ObjectModel, ObserveConfig, Scene, SimConfig, observe};
-use anyhow::Context;
 use clap::{Args, Subcommand};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 
@@ -54,8 +53,8 @@ pub struct RenderArgs {
     /// Also the object's point cloud (PLY).
     #[arg(long)]
     ply: Option<PathBuf>,
-    /// Image side in pixels.
-    #[arg(long, default_value_t = 128)]
+    /// Image side in pixels (8-4096).
+    #[arg(long, default_value_t = 128, value_parser = clap::value_parser!(u32).range(8..=4096))]
     size: u32,
 }
 
@@ -162,8 +161,7 @@ fn export(
 
 fn load(path: &std::path::Path) -> anyhow::Result<()> {
     let sim = SimConfig::default();
-    let model = ObjectModel::from_urdf_file(path, &sim)
-        .with_context(|| format!("loading {}", path.display()))?;
+    let model = ObjectModel::from_urdf_file(path, &sim)?;
     let scene = Scene::new(&model, 0, &sim)?;
     let spec = &model.spec;
     println!(

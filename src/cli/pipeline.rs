@@ -16,10 +16,8 @@ use actaim_objects::library::all_objects;
 use actaim_objects::modes::{Mode, feasible_modes};
 use actaim_objects::state::{STATES_PER_INSTANCE, state_fractions};
 use actaim_objects::{Category, ObjectSpec, Split};
-use actaim_sim::random_policy::random_action;
-use actaim_sim::{
-    ActionError, Error, Framing, ObjectModel, ObserveConfig, Scene, SimConfig, execute, observe,
-};
+use actaim_sim::random_policy::random_trial;
+use actaim_sim::{Framing, ObjectModel, ObserveConfig, Scene, SimConfig, observe};
 use anyhow::Context;
 use clap::Args;
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
@@ -79,29 +77,26 @@ fn run_object(
             front = Some(observe(&scene, &framing, 2, &[2], &obs)?.depth);
         }
         let mut rng = ChaCha8Rng::seed_from_u64(task_seed(args.seed, index, state));
-        let (mut successes, mut rejected) = (0, 0);
+        let (mut tried, mut successes, mut rejected) = (0, 0, 0);
         let mut found = Vec::new();
         for _ in 0..args.actions {
-            // Redraw a start pose inside the object (the public code does too).
-            for _attempt in 0..10 {
-                let Some(action) =
-                    random_action(&o.cloud.points_world, o.camera.eye_world(), &mut rng)
-                else {
-                    break;
-                };
-                let mut s = Scene::new(&model, state, &sim)?;
-                match execute(&mut s, &action) {
-                    Ok(out) => {
-                        if let Some(m) = out.mode {
-                            successes += 1;
-                            if !found.contains(&m) {
-                                found.push(m);
-                            }
-                        }
-                        break;
-                    }
-                    Err(Error::InvalidAction(ActionError::StartInsideObject(_))) => rejected += 1,
-                    Err(e) => return Err(e),
+            let trial = random_trial(
+                &model,
+                state,
+                &sim,
+                &o.cloud.points_world,
+                o.camera.eye_world(),
+                &mut rng,
+            )?;
+            rejected += trial.rejected;
+            let Some((_, outcome)) = trial.executed else {
+                continue;
+            };
+            tried += 1;
+            if let Some(m) = outcome.mode {
+                successes += 1;
+                if !found.contains(&m) {
+                    found.push(m);
                 }
             }
         }
@@ -112,7 +107,7 @@ fn run_object(
             instance: spec.instance,
             state,
             split: Split::of(category, spec.instance, state),
-            tried: args.actions,
+            tried,
             rejected,
             successes,
             found,

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use actaim_objects::Category;
 use actaim_objects::library::object;
 use actaim_sim::{ObjectModel, SimConfig};
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::Args;
 use glam::Vec3;
 
@@ -38,8 +38,8 @@ impl ObjectArgs {
                 let spec = object(*c, self.instance)?;
                 Ok(ObjectModel::from_spec(&spec, config)?)
             }
-            (None, Some(path)) => ObjectModel::from_urdf_file(path, config)
-                .with_context(|| format!("loading {}", path.display())),
+            // The error names the file already.
+            (None, Some(path)) => Ok(ObjectModel::from_urdf_file(path, config)?),
             _ => bail!("name an object: --category C [--instance I], or --urdf PATH"),
         }
     }

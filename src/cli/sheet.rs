@@ -2,9 +2,9 @@
 
 use std::path::Path;
 
-use actaim_camera::DepthImage;
+use actaim_camera::{DepthImage, depth_colormap};
 use anyhow::Context;
-use image::{Rgb, RgbImage};
+use image::{Rgb, RgbImage, imageops};
 
 /// Lays `images` out `columns` wide, each colour-mapped over its own range.
 pub fn save_sheet(path: &Path, images: &[DepthImage], columns: usize) -> anyhow::Result<()> {
@@ -24,24 +24,16 @@ pub fn save_sheet(path: &Path, images: &[DepthImage], columns: usize) -> anyhow:
         if img.width != w || img.height != h {
             continue;
         }
-        let (ox, oy) = (
+        let (x, y) = (
             (k % columns) as u32 * (w + gap),
             (k / columns) as u32 * (h + gap),
         );
-        let (lo, hi) = img.depth_range_m().unwrap_or((0.0, 1.0));
-        for v in 0..h {
-            for u in 0..w {
-                let d = img.depth_m[(v * w + u) as usize];
-                let px = if d > 0.0 {
-                    let t = if hi > lo { (d - lo) / (hi - lo) } else { 0.5 };
-                    let c = colorous::TURBO.eval_continuous(f64::from(t.clamp(0.0, 1.0)));
-                    Rgb([c.r, c.g, c.b])
-                } else {
-                    Rgb([0, 0, 0])
-                };
-                sheet.put_pixel(ox + u, oy + v, px);
-            }
-        }
+        imageops::replace(
+            &mut sheet,
+            &depth_colormap(img)?,
+            i64::from(x),
+            i64::from(y),
+        );
     }
     sheet
         .save(path)

@@ -1,0 +1,281 @@
+//! The real `actaim` binary, run as a user would.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn actaim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_actaim"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = actaim(args);
+    assert!(
+        out.status.success(),
+        "actaim {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = actaim(args);
+    assert!(!out.status.success(), "actaim {args:?} should fail");
+    String::from_utf8(out.stderr).unwrap()
+}
+
+#[test]
+fn objects_list_json_has_every_object_with_its_split() {
+    let v: serde_json::Value = serde_json::from_str(&ok(&["objects", "list", "--json"])).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 96);
+    for r in rows {
+        for key in ["category", "instance", "states", "dofs", "modes", "split"] {
+            assert!(r.get(key).is_some(), "missing {key} in {r}");
+        }
+        assert_eq!(
+            r["modes"].as_u64().unwrap(),
+            2 * r["dofs"].as_u64().unwrap()
+        );
+        assert!(r["dofs"].as_u64().unwrap() >= 1);
+    }
+    let door6 = rows
+        .iter()
+        .find(|r| r["category"] == "door" && r["instance"] == 6)
+        .unwrap();
+    assert_eq!(door6["split"][0], "unseen_instances");
+    let door0 = rows
+        .iter()
+        .find(|r| r["category"] == "door" && r["instance"] == 0)
+        .unwrap();
+    assert_eq!(
+        door0["split"],
+        serde_json::json!(["train", "train", "train", "unseen_states"])
+    );
+    let switch = rows.iter().find(|r| r["category"] == "switch").unwrap();
+    assert_eq!(switch["split"][0], "unseen_categories");
+    assert!(ok(&["objects", "list"]).contains("storage_furniture"));
+}
+
+#[test]
+fn objects_render_writes_pictures_and_a_cloud() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("door.png");
+    let d16 = dir.path().join("door16.png");
+    let ply = dir.path().join("door.ply");
+    ok(&[
+        "objects",
+        "render",
+        "--category",
+        "door",
+        "--instance",
+        "3",
+        "--state",
+        "1",
+        "--view",
+        "2",
+        "--out",
+        png.to_str().unwrap(),
+        "--depth16",
+        d16.to_str().unwrap(),
+        "--ply",
+        ply.to_str().unwrap(),
+    ]);
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (128, 128));
+    let depth = image::open(&d16).unwrap();
+    assert!(matches!(depth, image::DynamicImage::ImageLuma16(_)));
+    let cloud = std::fs::read_to_string(&ply).unwrap();
+    assert!(cloud.starts_with("ply") && cloud.lines().count() > 50);
+}
+
+#[test]
+fn bad_selections_are_clear_errors() {
+    let e = fails(&[
+        "objects",
+        "render",
+        "--category",
+        "door",
+        "--instance",
+        "9",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert!(e.contains("door instance 9"), "{e}");
+    let e = fails(&[
+        "objects",
+        "render",
+        "--category",
+        "door",
+        "--view",
+        "7",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert!(e.contains("view index 7 out of range"), "{e}");
+    let e = fails(&[
+        "objects",
+        "render",
+        "--category",
+        "door",
+        "--state",
+        "5",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert!(e.contains("state 5"), "{e}");
+    let e = fails(&[
+        "objects",
+        "render",
+        "--category",
+        "sofa",
+        "--out",
+        "/tmp/x.png",
+    ]);
+    assert!(e.contains("unknown category 'sofa'"), "{e}");
+    assert!(!e.contains("panicked"));
+}
+
+#[test]
+fn urdf_export_then_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = ok(&[
+        "objects",
+        "export-urdf",
+        "--category",
+        "window",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(out.contains("wrote 8 URDF files"), "{out}");
+    let path = dir.path().join("window_2/mobility.urdf");
+    let text = ok(&["objects", "load-urdf", path.to_str().unwrap()]);
+    assert!(
+        text.contains("window_2") && text.contains("revolute"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_bad_urdf_names_file_and_element() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mobility.urdf");
+    std::fs::write(&path, r#"<robot name="x"><link name="a"/><joint name="lid" type="hinge"><parent link="a"/><child link="a"/></joint></robot>"#).unwrap();
+    let e = fails(&["objects", "load-urdf", path.to_str().unwrap()]);
+    assert!(
+        e.contains("mobility.urdf")
+            && e.contains("joint 'lid'")
+            && e.contains("unknown joint type 'hinge'"),
+        "{e}"
+    );
+    let e = fails(&["objects", "load-urdf", "/nonexistent/m.urdf"]);
+    assert!(e.contains("/nonexistent/m.urdf"), "{e}");
+}
+
+#[test]
+fn interact_executes_and_reports_or_rejects() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("i");
+    let text = ok(&[
+        "interact",
+        "--category",
+        "storage_furniture",
+        "--instance",
+        "0",
+        "--seed",
+        "3",
+        "--out-dir",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        text.contains("action: p =") && text.contains("dof0:"),
+        "{text}"
+    );
+    for f in ["before.png", "after.png", "outcome.json"] {
+        assert!(Path::new(&out_dir.join(f)).is_file(), "{f}");
+    }
+    let outcome: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("outcome.json")).unwrap())
+            .unwrap();
+    assert!(outcome["trajectory"].as_array().unwrap().len() > 10);
+    let e = fails(&[
+        "interact",
+        "--category",
+        "door",
+        "--point",
+        "nan,0,0",
+        "--direction",
+        "1,0,0",
+        "--out-dir",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(e.contains("point p is not finite"), "{e}");
+    assert_eq!(e.matches("not finite").count(), 1, "said once: {e}");
+    // Negative components parse; --direction alone is refused, not ignored.
+    ok(&[
+        "interact",
+        "--category",
+        "storage_furniture",
+        "--point",
+        "0.4,-0.1,0.5",
+        "--approach",
+        "-1,0,0",
+        "--direction",
+        "1,0,0",
+        "--out-dir",
+        out_dir.to_str().unwrap(),
+    ]);
+    fails(&["interact", "--category", "door", "--direction", "1,0,0"]);
+    let e = fails(&[
+        "interact",
+        "--category",
+        "door",
+        "--point",
+        "1,0,1",
+        "--approach",
+        "0,0,0",
+        "--direction",
+        "1,0,0",
+    ]);
+    assert!(e.contains("--approach"), "{e}");
+}
+
+#[test]
+fn bench_sim_json_has_the_figures() {
+    let v: serde_json::Value =
+        serde_json::from_str(&ok(&["bench", "sim", "--json", "--seconds", "0.05"])).unwrap();
+    for key in [
+        "episodes_per_s",
+        "depth128_images_per_s",
+        "depth320_images_per_s",
+        "tsdf_view_ms",
+    ] {
+        assert!(v[key].as_f64().unwrap() > 0.0, "{key}: {v}");
+    }
+    assert_eq!(v["episode_succeeds"], true);
+    let e = fails(&["bench", "sim", "--seconds", "inf"]);
+    assert!(e.contains("--seconds"), "{e}");
+}
+
+#[test]
+fn the_main_job_writes_pictures_and_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let text = ok(&["run", "--out", out.to_str().unwrap(), "--actions", "2"]);
+    assert!(text.contains("success rate"), "{text}");
+    let csv = std::fs::read_to_string(out.join("random_interaction.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 96 * 4);
+    assert!(out.join("library.png").is_file() && out.join("summary.md").is_file());
+    assert_eq!(std::fs::read_dir(out.join("objects")).unwrap().count(), 96);
+    // Same seed, same results.
+    let out2 = dir.path().join("run2");
+    ok(&["run", "--out", out2.to_str().unwrap(), "--actions", "2"]);
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(out2.join("random_interaction.csv")).unwrap()
+    );
+}
