@@ -381,6 +381,47 @@ pub fn shape_bounds(shape: &ShapeSpec) -> (Vec3, Vec3) {
     shape.bounds()
 }
 
+/// The lid of a round or square container (pot, kettle) resting at height
+/// `z0`: a panel `thickness_m` thick overhanging the opening by
+/// `overhang_m`, and a lip reaching to `x = lip_x_m` at the front, about
+/// `2 * lip_half_width_m` wide, that a gripper can pinch when there is no knob.
+#[allow(clippy::too_many_arguments)]
+pub fn container_lid(
+    center: Vec3,
+    radius: f32,
+    square: bool,
+    z0: f32,
+    thickness_m: f32,
+    overhang_m: f32,
+    lip_x_m: f32,
+    lip_half_width_m: f32,
+) -> Vec<ShapeSpec> {
+    let r = radius + overhang_m;
+    let panel = if square {
+        box_between(
+            "panel",
+            center + Vec3::new(-r, -r, z0),
+            center + Vec3::new(r, r, z0 + thickness_m),
+        )
+    } else {
+        cylinder(
+            "panel",
+            center + Vec3::new(0.0, 0.0, z0 + 0.5 * thickness_m),
+            r,
+            thickness_m,
+            Axis::Z,
+        )
+    };
+    vec![
+        panel,
+        box_between(
+            "handle",
+            Vec3::new(-0.01, -lip_half_width_m, z0),
+            Vec3::new(lip_x_m, lip_half_width_m, z0 + thickness_m),
+        ),
+    ]
+}
+
 /// Bounds of several shapes (`None` when there are none).
 pub fn shapes_bounds<'a>(shapes: impl IntoIterator<Item = &'a ShapeSpec>) -> Option<(Vec3, Vec3)> {
     shapes

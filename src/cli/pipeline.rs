@@ -218,7 +218,7 @@ fn summary_table(tasks: &[TaskResult]) -> Table {
     table.set_header([
         "category",
         "tasks",
-        "actions",
+        "actions executed",
         "success rate",
         "feasible modes found",
     ]);

@@ -4,6 +4,8 @@
 
 use glam::Vec3;
 
+use crate::parts::container_lid;
+
 use crate::parts::{
     Axis, BASE, CLEARANCE_M, Carcass, HandleStyle, InstanceRng, ObjectBuilder, PLASTIC_KG_PER_M3,
     Part, box_between, cylinder, handle, ring_wall,
@@ -97,28 +99,7 @@ pub fn generate(instance: u32) -> ObjectSpec {
     let lid_t = rng.uniform(0.012, 0.018);
     let z0 = height + c;
     let lid_top = center + Vec3::new(0.0, 0.0, z0 + lid_t);
-    let mut shapes = vec![
-        if square {
-            box_between(
-                "panel",
-                center + Vec3::new(-radius - 0.004, -radius - 0.004, z0),
-                lid_top + Vec3::new(radius + 0.004, radius + 0.004, 0.0),
-            )
-        } else {
-            cylinder(
-                "panel",
-                center + Vec3::new(0.0, 0.0, z0 + 0.5 * lid_t),
-                radius + 0.004,
-                lid_t,
-                Axis::Z,
-            )
-        },
-        box_between(
-            "handle",
-            Vec3::new(-0.01, -0.035, z0),
-            Vec3::new(LIP_M, 0.035, z0 + lid_t),
-        ),
-    ];
+    let mut shapes = container_lid(center, radius, square, z0, lid_t, 0.004, LIP_M, 0.035);
     shapes.extend(handle(style, lid_top, Vec3::Z, Axis::Y, 0.08));
     let lid_part = Part::new("lid", shapes, PLASTIC_KG_PER_M3);
     let open_rad = rng.uniform(1.2, 1.6);

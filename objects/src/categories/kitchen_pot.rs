@@ -4,6 +4,8 @@
 
 use glam::Vec3;
 
+use crate::parts::container_lid;
+
 use crate::parts::{
     Axis, BASE, CLEARANCE_M, Carcass, HandleStyle, InstanceRng, METAL_KG_PER_M3, ObjectBuilder,
     Part, box_between, cylinder, handle, ring_wall,
@@ -72,28 +74,8 @@ pub fn generate(instance: u32) -> ObjectSpec {
     let lid_t = rng.uniform(0.012, 0.018);
     let z0 = height + c;
     let lid_top = center + Vec3::new(0.0, 0.0, z0 + lid_t);
-    let mut shapes = vec![
-        if square {
-            box_between(
-                "panel",
-                center + Vec3::new(-radius - 0.005, -radius - 0.005, z0),
-                lid_top + Vec3::new(radius + 0.005, radius + 0.005, 0.0),
-            )
-        } else {
-            cylinder(
-                "panel",
-                center + Vec3::new(0.0, 0.0, z0 + 0.5 * lid_t),
-                radius + 0.008,
-                lid_t,
-                Axis::Z,
-            )
-        },
-        box_between(
-            "handle",
-            Vec3::new(-0.01, -0.04, z0),
-            Vec3::new(LIP_M, 0.04, z0 + lid_t),
-        ),
-    ];
+    let overhang = if square { 0.005 } else { 0.008 };
+    let mut shapes = container_lid(center, radius, square, z0, lid_t, overhang, LIP_M, 0.04);
     shapes.extend(handle(style, lid_top, Vec3::Z, Axis::Y, 0.0));
     let density = 0.3 * METAL_KG_PER_M3;
     let lift = rng.uniform(0.15, 0.25);
