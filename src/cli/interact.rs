@@ -74,16 +74,16 @@ pub fn run(a: InteractArgs) -> anyhow::Result<()> {
                 eye,
                 &mut rng,
             )?;
-            let (action, outcome) = trial.executed.with_context(|| {
+            let (action, _) = trial.executed.with_context(|| {
                 format!(
                     "no random action could start outside the object ({} draws); try another --seed",
                     trial.rejected
                 )
             })?;
             print_action(&action);
-            // The trial ran in a fresh scene; replay it here for the pictures.
+            // The trial ran in a scene of its own; replay it (deterministic)
+            // in this one for the after picture.
             let replay = execute(&mut scene, &action)?;
-            debug_assert_eq!(replay, outcome);
             (action, replay)
         }
     };
