@@ -1,11 +1,14 @@
 //! The subcommands: one file each, a clap struct and a `run`.
 
 mod bench;
+mod collect;
 mod interact;
 mod objects;
 mod pipeline;
 mod select;
+mod shards;
 mod sheet;
+mod token;
 
 use clap::{Parser, Subcommand};
 
@@ -27,6 +30,15 @@ enum Command {
     Objects(objects::ObjectsCommand),
     /// Execute one action on one object and report what moved.
     Interact(interact::InteractArgs),
+    /// Run the collection coordinator (gRPC).
+    Coordinator(collect::CoordinatorArgs),
+    /// Run a collection worker against a coordinator.
+    Worker(collect::WorkerArgs),
+    /// Collect a campaign on this machine: a coordinator and local workers.
+    Collect(collect::CollectArgs),
+    /// Inspect and recover MCAP shards.
+    #[command(subcommand)]
+    Shards(shards::ShardsCommand),
     /// Measure the hot paths on one core.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -38,6 +50,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => pipeline::run(a),
         Command::Objects(c) => objects::run(c),
         Command::Interact(a) => interact::run(a),
+        Command::Coordinator(a) => collect::coordinator(a),
+        Command::Worker(a) => collect::worker(a),
+        Command::Collect(a) => collect::collect(a),
+        Command::Shards(c) => shards::run(c),
         Command::Bench(c) => bench::run(c),
     }
 }

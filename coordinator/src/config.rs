@@ -1,0 +1,217 @@
+//! The campaign: which tasks, how many rounds and actions, the sampler's
+//! settings, leases, and the settings handed to every worker. Read from TOML;
+//! every field has a sound default, so an empty file is a valid campaign.
+
+use std::path::Path;
+
+use actaim_objects::{Category, Split};
+use actaim_sampler::SamplerConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Which (object, state, view) tasks the campaign covers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TaskSelection {
+    /// Categories (default: the nine training categories).
+    pub categories: Vec<Category>,
+    /// Instances per category (default: the training ones, 0-5).
+    pub instances: Vec<u32>,
+    /// Initial states (default: the training ones, 0-2).
+    pub states: Vec<u32>,
+    /// Camera views (default: all five).
+    pub views: Vec<u32>,
+    /// Keep only tasks of the training split (default true: test objects and
+    /// states never leak into collection by accident).
+    pub train_split_only: bool,
+}
+
+impl Default for TaskSelection {
+    fn default() -> Self {
+        Self {
+            categories: Category::ALL
+                .into_iter()
+                .filter(|c| !c.is_unseen())
+                .collect(),
+            instances: (0..actaim_objects::split::TRAIN_INSTANCES).collect(),
+            states: (0..actaim_objects::split::TRAIN_STATES).collect(),
+            views: (0..5).collect(),
+            train_split_only: true,
+        }
+    }
+}
+
+/// A campaign.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CampaignConfig {
+    /// A name for logs and status.
+    pub name: String,
+    /// Seed of every random draw of the campaign.
+    pub seed: u64,
+    /// The tasks.
+    pub tasks: TaskSelection,
+    /// Adaptive rounds per task, round 0 (random) included. The public
+    /// ActAIM code runs 8 rounds of 200 actions.
+    pub rounds: u32,
+    /// Sampler settings: actions per round M, eps, K_max, EM.
+    pub sampler: SamplerConfig,
+    /// Random, unlabeled actions per task before any encoder exists; their
+    /// shards train the depth autoencoder. The trainer labels them with the
+    /// encoder it publishes when it reads them (they carry encoder version 0).
+    pub bootstrap_actions_per_task: u32,
+    /// Label threshold on ||E(D1) - E(D0)||; `None`: 0.1 / DoF (public code).
+    pub lambda: Option<f32>,
+    /// Seconds a lease lives without an extension.
+    pub lease_timeout_s: f32,
+    /// Most actions in one lease.
+    pub max_batch: u32,
+    /// Settings every worker simulates and renders with (the `sim` and
+    /// `observe` sections of the worker's configuration), passed through as
+    /// JSON: the coordinator knows nothing of simulation or rendering.
+    pub worker: serde_json::Value,
+}
+
+impl Default for CampaignConfig {
+    fn default() -> Self {
+        Self {
+            name: "default".into(),
+            seed: 0,
+            tasks: TaskSelection::default(),
+            rounds: 4,
+            sampler: SamplerConfig::default(),
+            bootstrap_actions_per_task: 16,
+            lambda: None,
+            lease_timeout_s: 30.0,
+            max_batch: 64,
+            worker: serde_json::Value::Object(serde_json::Map::new()),
+        }
+    }
+}
+
+/// The embedded default campaign (`coordinator/campaigns/default.toml`).
+pub const DEFAULT_CAMPAIGN_TOML: &str = include_str!("../campaigns/default.toml");
+
+impl CampaignConfig {
+    /// The embedded default campaign.
+    pub fn embedded_default() -> Result<Self> {
+        Self::from_toml_str(DEFAULT_CAMPAIGN_TOML)
+    }
+
+    /// Reads a TOML campaign.
+    pub fn from_toml_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        Self::from_toml_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
+    }
+
+    /// Parses a TOML campaign.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let config: Self = toml::from_str(text).map_err(|e| Error::Config(e.to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Rejects campaigns that cannot run.
+    pub fn validate(&self) -> Result<()> {
+        self.sampler
+            .validate()
+            .map_err(|e| Error::Config(e.to_string()))?;
+        if self.rounds == 0 {
+            return Err(Error::Config("rounds must be >= 1".into()));
+        }
+        if !(self.lease_timeout_s.is_finite() && self.lease_timeout_s > 0.0) {
+            return Err(Error::Config(format!(
+                "lease_timeout_s must be > 0, got {}",
+                self.lease_timeout_s
+            )));
+        }
+        if self.max_batch == 0 {
+            return Err(Error::Config("max_batch must be >= 1".into()));
+        }
+        if let Some(l) = self.lambda
+            && !(l.is_finite() && l > 0.0)
+        {
+            return Err(Error::Config(format!("lambda must be > 0, got {l}")));
+        }
+        if let Some(v) = self.tasks.views.iter().find(|v| **v >= 5) {
+            return Err(Error::Config(format!(
+                "view {v} does not exist (views are 0-4)"
+            )));
+        }
+        if let Some(s) = self
+            .tasks
+            .states
+            .iter()
+            .find(|s| **s >= actaim_objects::state::STATES_PER_INSTANCE)
+        {
+            return Err(Error::Config(format!(
+                "state {s} does not exist (states are 0-3)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// The campaign's tasks, in a fixed order.
+    pub fn task_keys(&self) -> Result<Vec<TaskKey>> {
+        let mut keys = Vec::new();
+        for &category in &self.tasks.categories {
+            for &instance in &self.tasks.instances {
+                let spec = actaim_objects::library::object(category, instance)
+                    .map_err(|e| Error::Config(e.to_string()))?;
+                for &state in &self.tasks.states {
+                    if self.tasks.train_split_only
+                        && Split::of(category, instance, state) != Split::Train
+                    {
+                        continue;
+                    }
+                    for &view in &self.tasks.views {
+                        keys.push(TaskKey {
+                            object: spec.name.clone(),
+                            category,
+                            instance,
+                            state,
+                            view,
+                            dof: spec.dof_count() as u32,
+                        });
+                    }
+                }
+            }
+        }
+        if keys.is_empty() {
+            return Err(Error::Config("the campaign selects no task".into()));
+        }
+        Ok(keys)
+    }
+
+    /// The label threshold of a task with `dof` DoFs.
+    pub fn lambda_for(&self, dof: u32) -> f32 {
+        self.lambda.unwrap_or(0.1 / dof.max(1) as f32)
+    }
+}
+
+/// One task: object instance x initial state x camera view.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TaskKey {
+    /// Object name, e.g. `door_3`.
+    pub object: String,
+    /// Its category.
+    pub category: Category,
+    /// Its instance.
+    pub instance: u32,
+    /// Initial state.
+    pub state: u32,
+    /// Camera view.
+    pub view: u32,
+    /// DoFs of the object (for K_max = 2 DoF + 1 and lambda = 0.1 / DoF; a
+    /// count, not a joint state).
+    pub dof: u32,
+}
+
+impl TaskKey {
+    /// The task's id, e.g. `door_3/s1/v2`.
+    pub fn id(&self) -> String {
+        format!("{}/s{}/v{}", self.object, self.state, self.view)
+    }
+}

@@ -1,0 +1,28 @@
+//! The collection coordinator of actaim: it runs a campaign over many tasks
+//! (object instance x initial state x view), plans each task's adaptive
+//! rounds (random, then eps-random plus GMM samples), hands out batches of
+//! actions under leases, counts each action's result exactly once when the
+//! shard holding it is committed, and keeps all of it in redb so that a
+//! restart loses nothing.
+//!
+//! It knows nothing of simulation or rendering: tasks are ids, actions are
+//! 10 floats, observations are the point lists workers report.
+//!
+//! # Layout
+//! - [`config`]: the campaign file.
+//! - [`records`]: what is stored; [`store`]: the redb tables.
+//! - [`campaign`]: the state machine ([`Campaign`]).
+//! - [`service`]: the gRPC service over it, with the token check.
+//! - [`error`]: [`Error`] and its one mapping to gRPC status codes.
+
+pub mod campaign;
+pub mod config;
+pub mod error;
+pub mod records;
+pub mod service;
+pub mod store;
+
+pub use campaign::{Campaign, LeaseOutcome, ReportedResult, Status};
+pub use config::{CampaignConfig, TaskKey};
+pub use error::{Error, Result};
+pub use service::{Shared, serve};

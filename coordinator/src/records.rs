@@ -1,0 +1,168 @@
+//! What the coordinator remembers, one record type per table.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::TaskKey;
+
+/// Where an action stands.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ActionState {
+    /// Waiting for a lease.
+    Pending,
+    /// Handed out under a lease.
+    Leased {
+        /// The lease.
+        lease: u64,
+    },
+    /// Its result came in; it counts once `shard` is committed.
+    Reported {
+        /// The lease it was reported under.
+        lease: u64,
+        /// The result.
+        result: ActionOutcome,
+    },
+    /// Counted, exactly once.
+    Done {
+        /// The result.
+        result: ActionOutcome,
+    },
+}
+
+/// A worker's result for one action.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ActionOutcome {
+    /// y = ||E(D1) - E(D0)|| >= lambda.
+    pub label: bool,
+    /// ||E(D1) - E(D0)||.
+    pub embedding_change: f32,
+    /// False for bootstrap actions (no encoder yet).
+    pub labeled: bool,
+    /// The shard file (unique per worker) and the worker.
+    pub shard: String,
+    /// Its index in the shard.
+    pub index_in_shard: u64,
+    /// The worker that wrote it.
+    pub worker: String,
+}
+
+/// One action.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ActionRecord {
+    /// Global id.
+    pub id: u64,
+    /// Its task.
+    pub task: usize,
+    /// Round (`u32::MAX` for bootstrap).
+    pub round: u32,
+    /// The 10 floats (quaternion, point, F).
+    pub values: [f32; 10],
+    /// Drawn from the GMM (else random).
+    pub from_gmm: bool,
+    /// Where it stands.
+    pub state: ActionState,
+}
+
+/// The round number of bootstrap actions.
+pub const BOOTSTRAP_ROUND: u32 = u32::MAX;
+
+/// One task's progress.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskRecord {
+    /// Which task.
+    pub key: TaskKey,
+    /// Visible object points and the camera eye, once a worker reported them.
+    pub observation: Option<(Vec<[f32; 3]>, [f32; 3])>,
+    /// A lease currently asked to report the observation.
+    pub observation_lease: Option<u64>,
+    /// Bootstrap actions generated.
+    pub bootstrap_generated: bool,
+    /// The adaptive round whose actions exist (None: none generated yet).
+    pub round: Option<u32>,
+    /// Every action id of this task, in generation order.
+    pub actions: Vec<u64>,
+    /// Successful (label 1) actions of the adaptive rounds, for the GMM.
+    pub successes: Vec<[f32; 10]>,
+    /// The GMM fitted after the last completed round (serialized).
+    pub gmm: Option<serde_json::Value>,
+    /// Counted actions, and the positive ones.
+    pub completed: u64,
+    /// Label-1 actions counted.
+    pub positives: u64,
+}
+
+/// Lease lifecycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LeaseState {
+    /// Live until its deadline.
+    Active,
+    /// Every action counted.
+    Completed,
+    /// Deadline passed: its uncounted actions went back to pending.
+    Expired,
+}
+
+/// A lease.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LeaseRecord {
+    /// Id.
+    pub id: u64,
+    /// Holder.
+    pub worker: String,
+    /// Task index.
+    pub task: usize,
+    /// Actions.
+    pub actions: Vec<u64>,
+    /// Deadline, Unix ms.
+    pub deadline_unix_ms: i64,
+    /// Lifecycle.
+    pub state: LeaseState,
+    /// Asked for the task's observation.
+    pub needs_observation: bool,
+}
+
+/// A committed shard.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardRecord {
+    /// File name.
+    pub shard: String,
+    /// Writer.
+    pub worker: String,
+    /// Where the trainer finds it.
+    pub location: String,
+    /// Size.
+    pub bytes: u64,
+    /// Interactions in it.
+    pub interactions: u64,
+    /// When, Unix ms.
+    pub committed_unix_ms: i64,
+}
+
+/// A registered worker.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorkerRecord {
+    /// Id.
+    pub id: String,
+    /// Its own name for itself.
+    pub name: String,
+    /// Simulation threads.
+    pub threads: u32,
+    /// Last request, Unix ms.
+    pub last_seen_unix_ms: i64,
+}
+
+/// Campaign-wide counters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Counters {
+    /// Next action id.
+    pub next_action: u64,
+    /// Next lease id.
+    pub next_lease: u64,
+    /// Next worker number.
+    pub next_worker: u64,
+    /// Actions handed out again after their lease expired.
+    pub lease_reissues: u64,
+    /// Latest encoder version (0: none).
+    pub encoder_version: u32,
+    /// Actions issued (lease hand-outs, re-issues included).
+    pub actions_issued: u64,
+}

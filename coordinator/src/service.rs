@@ -1,0 +1,359 @@
+//! The gRPC face of the campaign: proto <-> domain conversions in one place,
+//! the bearer-token check, and the server with health checking and
+//! reflection (so `grpcurl` can poke it).
+
+use std::future::Future;
+use std::pin::Pin;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use actaim_proto::v1::coordinator_server::{Coordinator, CoordinatorServer};
+use actaim_proto::v1::{self as pb, lease_batch_response::Outcome};
+use tokio::net::TcpListener;
+use tokio_stream::{Stream, StreamExt};
+use tonic::{Request, Response, Status, Streaming};
+
+use crate::campaign::{Campaign, LeaseOutcome, ReportedResult};
+use crate::error::Error;
+
+/// Encoder bytes per streamed chunk.
+const CHUNK_BYTES: usize = 1 << 20;
+/// The largest encoder accepted.
+const MAX_ENCODER_BYTES: usize = 512 << 20;
+
+/// Milliseconds since the Unix epoch.
+pub fn now_unix_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as i64)
+}
+
+/// The shared campaign. A std Mutex is enough: every step is short and
+/// synchronous (in-memory change + one redb commit), and no lock is held
+/// across an await.
+#[derive(Clone)]
+pub struct Shared {
+    campaign: Arc<Mutex<Campaign>>,
+}
+
+impl Shared {
+    /// Wraps a campaign.
+    pub fn new(campaign: Campaign) -> Self {
+        Self {
+            campaign: Arc::new(Mutex::new(campaign)),
+        }
+    }
+
+    /// Locks it (a poisoned lock is still usable: every step is atomic).
+    pub fn lock(&self) -> MutexGuard<'_, Campaign> {
+        self.campaign
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// The Coordinator service.
+pub struct CoordinatorService {
+    shared: Shared,
+}
+
+fn task_to_pb(k: &crate::config::TaskKey) -> pb::Task {
+    pb::Task {
+        task_id: k.id(),
+        object: k.object.clone(),
+        category: k.category.to_string(),
+        instance: k.instance,
+        state: k.state,
+        view: k.view,
+    }
+}
+
+#[tonic::async_trait]
+impl Coordinator for CoordinatorService {
+    async fn register_worker(
+        &self,
+        req: Request<pb::RegisterWorkerRequest>,
+    ) -> Result<Response<pb::RegisterWorkerResponse>, Status> {
+        let r = req.into_inner();
+        let mut c = self.shared.lock();
+        let worker_id = c.register_worker(&r.name, r.threads, now_unix_ms())?;
+        let config = c.config();
+        let settings = serde_json::json!({
+            "worker": config.worker,
+            "lambda": config.lambda,
+            "campaign": config.name,
+        });
+        tracing::info!(worker = %worker_id, name = %r.name, threads = r.threads, "worker registered");
+        Ok(Response::new(pb::RegisterWorkerResponse {
+            worker_id,
+            settings_json: settings.to_string(),
+            max_batch: config.max_batch,
+        }))
+    }
+
+    async fn lease_batch(
+        &self,
+        req: Request<pb::LeaseBatchRequest>,
+    ) -> Result<Response<pb::LeaseBatchResponse>, Status> {
+        let r = req.into_inner();
+        let mut c = self.shared.lock();
+        let outcome = match c.lease(&r.worker_id, r.max_actions, now_unix_ms())? {
+            LeaseOutcome::Lease(l) => Outcome::Lease(pb::Lease {
+                lease_id: l.lease_id,
+                task: Some(task_to_pb(&l.task)),
+                actions: l
+                    .actions
+                    .iter()
+                    .map(|(id, values, round, gmm)| pb::Action {
+                        action_id: *id,
+                        values: values.to_vec(),
+                        round: *round,
+                        origin: if *gmm {
+                            pb::ActionOrigin::Gmm as i32
+                        } else {
+                            pb::ActionOrigin::Random as i32
+                        },
+                    })
+                    .collect(),
+                deadline_unix_ms: l.deadline_unix_ms,
+                encoder_version: l.encoder_version,
+                needs_observation: l.needs_observation,
+            }),
+            LeaseOutcome::RetryAfterMs(ms) => Outcome::RetryAfterMs(ms),
+            LeaseOutcome::Done => Outcome::Done(true),
+        };
+        Ok(Response::new(pb::LeaseBatchResponse {
+            outcome: Some(outcome),
+        }))
+    }
+
+    async fn extend_lease(
+        &self,
+        req: Request<pb::ExtendLeaseRequest>,
+    ) -> Result<Response<pb::ExtendLeaseResponse>, Status> {
+        let r = req.into_inner();
+        let deadline = self
+            .shared
+            .lock()
+            .extend(&r.worker_id, r.lease_id, now_unix_ms())?;
+        Ok(Response::new(pb::ExtendLeaseResponse {
+            deadline_unix_ms: deadline,
+        }))
+    }
+
+    async fn report_observation(
+        &self,
+        req: Request<pb::ReportObservationRequest>,
+    ) -> Result<Response<pb::ReportObservationResponse>, Status> {
+        let r = req.into_inner();
+        self.shared.lock().report_observation(
+            &r.worker_id,
+            r.lease_id,
+            &r.points,
+            &r.eye,
+            now_unix_ms(),
+        )?;
+        Ok(Response::new(pb::ReportObservationResponse {}))
+    }
+
+    async fn report_batch(
+        &self,
+        req: Request<pb::ReportBatchRequest>,
+    ) -> Result<Response<pb::ReportBatchResponse>, Status> {
+        let r = req.into_inner();
+        let results: Vec<ReportedResult> = r
+            .results
+            .into_iter()
+            .map(|x| ReportedResult {
+                action_id: x.action_id,
+                label: x.label,
+                embedding_change: x.embedding_change,
+                labeled: x.labeled,
+                shard: x.shard,
+                index_in_shard: x.index_in_shard,
+            })
+            .collect();
+        let accepted =
+            self.shared
+                .lock()
+                .report(&r.worker_id, r.lease_id, &results, now_unix_ms())?;
+        Ok(Response::new(pb::ReportBatchResponse { accepted }))
+    }
+
+    async fn commit_shard(
+        &self,
+        req: Request<pb::CommitShardRequest>,
+    ) -> Result<Response<pb::CommitShardResponse>, Status> {
+        let r = req.into_inner();
+        let counted = self.shared.lock().commit_shard(
+            &r.worker_id,
+            &r.shard,
+            r.bytes,
+            r.interactions,
+            &r.location,
+            now_unix_ms(),
+        )?;
+        Ok(Response::new(pb::CommitShardResponse { counted }))
+    }
+
+    type FetchEncoderStream = Pin<Box<dyn Stream<Item = Result<pb::EncoderChunk, Status>> + Send>>;
+
+    async fn fetch_encoder(
+        &self,
+        req: Request<pb::FetchEncoderRequest>,
+    ) -> Result<Response<Self::FetchEncoderStream>, Status> {
+        let (version, bytes) = self.shared.lock().encoder(req.into_inner().version)?;
+        let chunks: Vec<Result<pb::EncoderChunk, Status>> = bytes
+            .chunks(CHUNK_BYTES)
+            .map(|c| {
+                Ok(pb::EncoderChunk {
+                    version,
+                    data: c.to_vec(),
+                })
+            })
+            .collect();
+        Ok(Response::new(Box::pin(tokio_stream::iter(chunks))))
+    }
+
+    async fn publish_encoder(
+        &self,
+        req: Request<Streaming<pb::EncoderChunk>>,
+    ) -> Result<Response<pb::PublishEncoderResponse>, Status> {
+        let mut stream = req.into_inner();
+        let mut bytes = Vec::new();
+        while let Some(chunk) = stream.next().await {
+            bytes.extend_from_slice(&chunk?.data);
+            if bytes.len() > MAX_ENCODER_BYTES {
+                return Err(Error::InvalidArgument(format!(
+                    "encoder larger than {MAX_ENCODER_BYTES} bytes"
+                ))
+                .into());
+            }
+        }
+        let version = self.shared.lock().publish_encoder(bytes)?;
+        Ok(Response::new(pb::PublishEncoderResponse { version }))
+    }
+
+    async fn list_shards(
+        &self,
+        _req: Request<pb::ListShardsRequest>,
+    ) -> Result<Response<pb::ListShardsResponse>, Status> {
+        let shards = self
+            .shared
+            .lock()
+            .shards()
+            .into_iter()
+            .map(|s| pb::ShardInfo {
+                shard: s.shard,
+                worker_id: s.worker,
+                location: s.location,
+                bytes: s.bytes,
+                interactions: s.interactions,
+                committed_unix_ms: s.committed_unix_ms,
+            })
+            .collect();
+        Ok(Response::new(pb::ListShardsResponse { shards }))
+    }
+
+    async fn campaign_status(
+        &self,
+        _req: Request<pb::CampaignStatusRequest>,
+    ) -> Result<Response<pb::CampaignStatusResponse>, Status> {
+        let s = self.shared.lock().status();
+        Ok(Response::new(pb::CampaignStatusResponse {
+            phase: s.phase,
+            actions_total: s.actions_total,
+            actions_issued: s.actions_issued,
+            actions_completed: s.actions_completed,
+            successes: s.successes,
+            encoder_version: s.encoder_version,
+            workers: s.workers,
+            lease_reissues: s.lease_reissues,
+            tasks: s
+                .tasks
+                .into_iter()
+                .map(|(task_id, round, completed, successes)| pb::TaskStatus {
+                    task_id,
+                    round,
+                    completed,
+                    successes,
+                })
+                .collect(),
+        }))
+    }
+}
+
+/// The shared-token check: every call must carry `authorization: Bearer
+/// <token>`, else UNAUTHENTICATED. `None` turns it off (local runs only).
+#[derive(Clone)]
+pub struct TokenCheck {
+    expected: Option<Arc<str>>,
+}
+
+impl TokenCheck {
+    /// Checks for `token`, or nothing when `None`.
+    pub fn new(token: Option<String>) -> Self {
+        Self {
+            expected: token.map(Arc::from),
+        }
+    }
+}
+
+impl tonic::service::Interceptor for TokenCheck {
+    fn call(&mut self, req: Request<()>) -> Result<Request<()>, Status> {
+        let Some(expected) = &self.expected else {
+            return Ok(req);
+        };
+        let given = req
+            .metadata()
+            .get("authorization")
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "));
+        match given {
+            Some(t) if constant_time_eq(t.as_bytes(), expected.as_bytes()) => Ok(req),
+            Some(_) => Err(Status::unauthenticated("wrong token")),
+            None => Err(Status::unauthenticated(
+                "missing 'authorization: Bearer <token>' metadata",
+            )),
+        }
+    }
+}
+
+fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+/// Serves the campaign on `listener` until `shutdown` resolves: the
+/// Coordinator service behind the token check, gRPC health (`actaim.v1.
+/// Coordinator` SERVING) and server reflection.
+pub async fn serve(
+    listener: TcpListener,
+    shared: Shared,
+    token: Option<String>,
+    shutdown: impl Future<Output = ()> + Send,
+) -> Result<(), tonic::transport::Error> {
+    let (health_reporter, health) = tonic_health::server::health_reporter();
+    health_reporter
+        .set_serving::<CoordinatorServer<CoordinatorService>>()
+        .await;
+    let reflection = tonic_reflection::server::Builder::configure()
+        .register_encoded_file_descriptor_set(actaim_proto::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+        .build_v1()
+        .ok();
+    let service = tonic::service::interceptor::InterceptedService::new(
+        CoordinatorServer::new(CoordinatorService { shared }).max_decoding_message_size(64 << 20),
+        TokenCheck::new(token),
+    );
+    // TCP_NODELAY: without it every unary call waits ~40 ms (stack-facts).
+    let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
+    let mut router = tonic::transport::Server::builder()
+        .add_service(health)
+        .add_service(service);
+    if let Some(r) = reflection {
+        router = router.add_service(r);
+    }
+    router
+        .serve_with_incoming_shutdown(incoming, shutdown)
+        .await
+}

@@ -1,0 +1,211 @@
+//! The state machine without the network: schedules, leases, exactly-once
+//! counting, expiry, restart.
+
+#![allow(clippy::unwrap_used)]
+
+use actaim_coordinator::config::TaskSelection;
+use actaim_coordinator::{Campaign, CampaignConfig, Error, LeaseOutcome, ReportedResult};
+use actaim_objects::Category;
+
+fn tiny() -> CampaignConfig {
+    let mut c = CampaignConfig {
+        tasks: TaskSelection {
+            categories: vec![Category::StorageFurniture],
+            instances: vec![0],
+            states: vec![0],
+            views: vec![2],
+            train_split_only: true,
+        },
+        rounds: 2,
+        bootstrap_actions_per_task: 3,
+        lease_timeout_s: 10.0,
+        max_batch: 8,
+        ..CampaignConfig::default()
+    };
+    c.sampler.actions_per_round = 4;
+    c
+}
+
+fn points() -> Vec<f32> {
+    (0..50)
+        .flat_map(|i| [0.3, -0.2 + i as f32 * 0.008, 0.5])
+        .collect()
+}
+
+fn lease(c: &mut Campaign, w: &str, now: i64) -> actaim_coordinator::campaign::GrantedLease {
+    match c.lease(w, 8, now).unwrap() {
+        LeaseOutcome::Lease(l) => l,
+        other => panic!("expected a lease, got {other:?}"),
+    }
+}
+
+fn results(
+    l: &actaim_coordinator::campaign::GrantedLease,
+    shard: &str,
+    label: bool,
+) -> Vec<ReportedResult> {
+    l.actions
+        .iter()
+        .enumerate()
+        .map(|(i, a)| ReportedResult {
+            action_id: a.0,
+            label,
+            embedding_change: if label { 0.5 } else { 0.01 },
+            labeled: l.encoder_version > 0,
+            shard: shard.into(),
+            index_in_shard: i as u64,
+        })
+        .collect()
+}
+
+#[test]
+fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = Campaign::open(tiny(), dir.path()).unwrap();
+    let w = c.register_worker("test", 1, 0).unwrap();
+    let obs = lease(&mut c, &w, 0);
+    assert!(obs.needs_observation && obs.actions.is_empty());
+    c.report_observation(&w, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+        .unwrap();
+    let boot = lease(&mut c, &w, 2);
+    assert_eq!(boot.actions.len(), 3);
+    assert_eq!(boot.encoder_version, 0);
+    c.report(&w, boot.lease_id, &results(&boot, "s0", false), 3)
+        .unwrap();
+    assert_eq!(
+        c.commit_shard(&w, "s0", 100, 3, "/x/s0.mcap", 4).unwrap(),
+        3
+    );
+    assert_eq!(c.status().phase, "waiting_for_encoder");
+    assert!(matches!(
+        c.lease(&w, 8, 5).unwrap(),
+        LeaseOutcome::RetryAfterMs(_)
+    ));
+    assert_eq!(c.publish_encoder(vec![1, 2, 3]).unwrap(), 1);
+    // Round 0: 4 random actions, labeled.
+    let r0 = lease(&mut c, &w, 6);
+    assert_eq!(r0.actions.len(), 4);
+    assert!(r0.actions.iter().all(|a| a.2 == 0 && !a.3));
+    c.report(&w, r0.lease_id, &results(&r0, "s1", true), 7)
+        .unwrap();
+    // Round 1 waits for round 0 to count.
+    assert!(matches!(
+        c.lease(&w, 8, 8).unwrap(),
+        LeaseOutcome::RetryAfterMs(_)
+    ));
+    c.commit_shard(&w, "s1", 100, 4, "/x/s1.mcap", 9).unwrap();
+    let r1 = lease(&mut c, &w, 10);
+    assert_eq!(r1.actions.len(), 4);
+    assert!(r1.actions.iter().all(|a| a.2 == 1));
+    assert!(r1.actions.iter().any(|a| a.3), "round 1 draws from the GMM");
+    c.report(&w, r1.lease_id, &results(&r1, "s2", false), 11)
+        .unwrap();
+    c.commit_shard(&w, "s2", 100, 4, "/x/s2.mcap", 12).unwrap();
+    assert_eq!(c.lease(&w, 8, 13).unwrap(), LeaseOutcome::Done);
+    let s = c.status();
+    assert_eq!(
+        (s.phase.as_str(), s.actions_completed, s.successes),
+        ("done", 11, 4)
+    );
+    assert_eq!(c.shards().len(), 3);
+}
+
+#[test]
+fn an_expired_lease_is_reissued_and_its_late_report_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = tiny();
+    config.bootstrap_actions_per_task = 0;
+    let mut c = Campaign::open(config, dir.path()).unwrap();
+    c.publish_encoder(vec![0]).unwrap();
+    let a = c.register_worker("a", 1, 0).unwrap();
+    let b = c.register_worker("b", 1, 0).unwrap();
+    let obs = lease(&mut c, &a, 0);
+    c.report_observation(&a, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+        .unwrap();
+    let first = lease(&mut c, &a, 2);
+    // a goes silent past the deadline; b gets the same actions.
+    let second = lease(&mut c, &b, 2 + 10_001);
+    let ids = |l: &actaim_coordinator::campaign::GrantedLease| {
+        l.actions.iter().map(|x| x.0).collect::<Vec<_>>()
+    };
+    assert_eq!(ids(&first), ids(&second));
+    assert_eq!(c.status().lease_reissues, 4);
+    let late = c.report(&a, first.lease_id, &results(&first, "a0", true), 10_010);
+    assert!(
+        matches!(late, Err(Error::FailedPrecondition(ref m)) if m.contains("stale")),
+        "{late:?}"
+    );
+    c.report(&b, second.lease_id, &results(&second, "b0", true), 10_011)
+        .unwrap();
+    assert_eq!(c.commit_shard(&b, "b0", 10, 4, "b0", 10_012).unwrap(), 4);
+    // a's shard of the same actions is refused: nothing counts twice.
+    assert!(c.commit_shard(&a, "a0", 10, 4, "a0", 10_013).is_err());
+    assert_eq!(c.status().actions_completed, 4);
+}
+
+#[test]
+fn a_restart_resumes_with_nothing_lost_or_counted_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let (w, pending) = {
+        let mut c = Campaign::open(tiny(), dir.path()).unwrap();
+        let w = c.register_worker("w", 1, 0).unwrap();
+        let obs = lease(&mut c, &w, 0);
+        c.report_observation(&w, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+            .unwrap();
+        let boot = lease(&mut c, &w, 2);
+        c.report(&w, boot.lease_id, &results(&boot, "s0", false), 3)
+            .unwrap();
+        c.commit_shard(&w, "s0", 1, 3, "s0", 4).unwrap();
+        (w, c.status())
+    };
+    let c = Campaign::open(tiny(), dir.path()).unwrap();
+    let s = c.status();
+    assert_eq!(s.actions_completed, pending.actions_completed);
+    assert_eq!(c.shards().len(), 1);
+    assert!(c.status().workers >= 1, "{w} is remembered");
+    drop(c);
+    // Another campaign cannot be started on the same data.
+    let mut other = tiny();
+    other.rounds = 3;
+    assert!(matches!(
+        Campaign::open(other, dir.path()),
+        Err(Error::Config(_))
+    ));
+}
+
+#[test]
+fn bad_requests_say_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = Campaign::open(tiny(), dir.path()).unwrap();
+    assert!(matches!(c.lease("nobody", 1, 0), Err(Error::NotFound(_))));
+    let w = c.register_worker("w", 1, 0).unwrap();
+    assert!(matches!(c.lease(&w, 0, 0), Err(Error::InvalidArgument(_))));
+    let e = c.lease(&w, 1000, 0).unwrap_err().to_string();
+    assert!(e.contains("max_batch"), "{e}");
+    assert!(matches!(c.report(&w, 999, &[], 0), Err(Error::NotFound(_))));
+    let obs = lease(&mut c, &w, 0);
+    let e = c
+        .report_observation(&w, obs.lease_id, &[f32::NAN, 0.0, 0.0], &[0.0, 0.0, 0.0], 1)
+        .unwrap_err();
+    assert!(matches!(e, Error::InvalidArgument(_)), "{e}");
+    c.report_observation(&w, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+        .unwrap();
+    let boot = lease(&mut c, &w, 2);
+    let mut bad = results(&boot, "s", false);
+    bad[0].embedding_change = f32::NAN;
+    assert!(matches!(
+        c.report(&w, boot.lease_id, &bad, 3),
+        Err(Error::InvalidArgument(_))
+    ));
+    let mut stranger = results(&boot, "s", false);
+    stranger[0].action_id = 12345;
+    let e = c
+        .report(&w, boot.lease_id, &stranger, 3)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not in lease"), "{e}");
+    assert!(matches!(
+        c.commit_shard(&w, "s", 1, 3, "s", 4),
+        Err(Error::FailedPrecondition(_))
+    ));
+}

@@ -1,0 +1,266 @@
+//! `actaim coordinator`, `actaim worker` and `actaim collect`: the
+//! distributed collection, as separate processes or all on this machine.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve};
+use actaim_worker::{WorkerOptions, run as run_worker};
+use anyhow::Context;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::RngCore;
+
+use super::token::TokenArgs;
+
+#[derive(Args, Debug)]
+pub struct CoordinatorArgs {
+    /// Campaign file (TOML; default: the embedded default campaign).
+    #[arg(long)]
+    campaign: Option<PathBuf>,
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:50051")]
+    listen: String,
+    /// Folder of the durable state (redb).
+    #[arg(long, default_value = "runs/default/coordinator")]
+    data: PathBuf,
+    /// A depth encoder bundle to publish at start (e.g. a trained one).
+    #[arg(long)]
+    encoder: Option<PathBuf>,
+    #[command(flatten)]
+    token: TokenArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    /// Coordinator URL.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    coordinator: String,
+    /// Folder for shards.
+    #[arg(long, default_value = "runs/default/shards")]
+    out: PathBuf,
+    /// Simulation threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// A name for logs.
+    #[arg(long, default_value = "worker")]
+    name: String,
+    #[command(flatten)]
+    token: TokenArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct CollectArgs {
+    /// Campaign file (default: the embedded default campaign).
+    #[arg(long)]
+    campaign: Option<PathBuf>,
+    /// Local worker processes.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Run folder (coordinator/ and shards/ inside).
+    #[arg(long, default_value = "runs/default")]
+    out: PathBuf,
+    /// Encoder bundle to label with; default: a fixed random-weights encoder
+    /// (seed 0) until the trainer publishes a trained one.
+    #[arg(long)]
+    encoder: Option<PathBuf>,
+}
+
+fn load_campaign(path: &Option<PathBuf>) -> anyhow::Result<CampaignConfig> {
+    Ok(match path {
+        Some(p) => CampaignConfig::from_toml_file(p)?,
+        None => CampaignConfig::embedded_default()?,
+    })
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the async runtime")
+}
+
+fn publish_initial(shared: &Shared, encoder: Option<&PathBuf>) -> anyhow::Result<()> {
+    let mut c = shared.lock();
+    if c.status().encoder_version > 0 {
+        return Ok(());
+    }
+    let bytes = match encoder {
+        Some(p) => std::fs::read(p).with_context(|| format!("reading encoder {}", p.display()))?,
+        None => {
+            if c.config().bootstrap_actions_per_task > 0 {
+                return Ok(()); // Bootstrap first; the trainer publishes.
+            }
+            let d = actaim_encoder::EncoderDescription::default_for(128, 128)?;
+            actaim_encoder::DepthEncoder::random(d, 0)?.to_bytes()?
+        }
+    };
+    let v = c.publish_encoder(bytes)?;
+    tracing::info!(version = v, "published the initial encoder");
+    Ok(())
+}
+
+pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
+    let config = load_campaign(&a.campaign)?;
+    let token = a.token.token()?;
+    let campaign = Campaign::open(config, &a.data)?;
+    let shared = Shared::new(campaign);
+    if let Some(p) = &a.encoder {
+        publish_initial(&shared, Some(p))?;
+    }
+    let rt = runtime()?;
+    rt.block_on(async {
+        let listener = tokio::net::TcpListener::bind(&a.listen)
+            .await
+            .with_context(|| format!("binding {}", a.listen))?;
+        tracing::info!(addr = %listener.local_addr()?, data = %a.data.display(), auth = token.is_some(), "coordinator listening");
+        serve(listener, shared, token, async {
+            let _ = tokio::signal::ctrl_c().await;
+        })
+        .await
+        .context("gRPC server")
+    })
+}
+
+pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
+    let token = a.token.token()?;
+    let mut options = WorkerOptions::new(&a.coordinator, a.out.clone());
+    if let Some(t) = a.threads {
+        options.threads = t.max(1);
+    }
+    options.name = a.name.clone();
+    options.token = token;
+    let stop = Arc::new(AtomicBool::new(false));
+    let rt = runtime()?;
+    rt.block_on(async {
+        // SIGTERM (and Ctrl-C): finish the batch in hand, then stop.
+        let s = Arc::clone(&stop);
+        tokio::spawn(async move {
+            #[cfg(unix)]
+            {
+                let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+                }
+            }
+            #[cfg(not(unix))]
+            let _ = tokio::signal::ctrl_c().await;
+            tracing::info!("stopping after the current batch");
+            s.store(true, Ordering::SeqCst);
+        });
+        let summary = run_worker(options, stop).await?;
+        println!("{}", serde_json::to_string(&summary)?);
+        Ok(())
+    })
+}
+
+fn spawn_worker(
+    port: u16,
+    out: &std::path::Path,
+    token: &str,
+    index: usize,
+) -> anyhow::Result<Child> {
+    let exe = std::env::current_exe().context("finding the actaim binary")?;
+    Command::new(exe)
+        .args([
+            "worker",
+            "--coordinator",
+            &format!("http://127.0.0.1:{port}"),
+            "--out",
+            &out.display().to_string(),
+            "--threads",
+            "1",
+            "--name",
+            &format!("local-{index}"),
+        ])
+        .env("ACTAIM_TOKEN", token)
+        .env(
+            "RUST_LOG",
+            std::env::var("RUST_LOG").unwrap_or_else(|_| "warn".into()),
+        )
+        .stdout(Stdio::null())
+        .spawn()
+        .context("starting a worker process")
+}
+
+pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
+    let config = load_campaign(&a.campaign)?;
+    let campaign = Campaign::open(config, &a.out.join("coordinator"))?;
+    let shared = Shared::new(campaign);
+    publish_initial(&shared, a.encoder.as_ref())?;
+    let mut raw = [0u8; 16];
+    rand::rng().fill_bytes(&mut raw);
+    let token: String = raw.iter().map(|b| format!("{b:02x}")).collect();
+    let shards = a.out.join("shards");
+    let rt = runtime()?;
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let (port, server) = rt.block_on(async {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
+        let port = listener.local_addr()?.port();
+        let s = shared.clone();
+        let t = token.clone();
+        let server = tokio::spawn(async move {
+            serve(listener, s, Some(t), async {
+                let _ = stop_rx.await;
+            })
+            .await
+        });
+        anyhow::Ok((port, server))
+    })?;
+    let mut children: Vec<Child> = (0..a.workers.max(1))
+        .map(|i| spawn_worker(port, &shards, &token, i))
+        .collect::<anyhow::Result<_>>()?;
+    let total = shared.lock().status().actions_total;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} actions {msg} {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let result = loop {
+        std::thread::sleep(Duration::from_millis(300));
+        let s = shared.lock().status();
+        bar.set_position(s.actions_completed);
+        bar.set_message(format!(
+            "success {:.1} % | {} | reissued {}",
+            100.0 * s.successes as f64 / s.actions_completed.max(1) as f64,
+            s.phase,
+            s.lease_reissues
+        ));
+        if s.phase == "done" {
+            break Ok(s);
+        }
+        if s.phase == "waiting_for_encoder" {
+            break Err(anyhow::anyhow!(
+                "bootstrap finished: publish a trained encoder (actaim train autoencoder --publish) or rerun with --encoder"
+            ));
+        }
+        // Restart workers that died (the campaign does not depend on them).
+        for (i, c) in children.iter_mut().enumerate() {
+            if let Ok(Some(status)) = c.try_wait() {
+                tracing::warn!(worker = i, %status, "worker exited early; starting another");
+                *c = spawn_worker(port, &shards, &token, i)?;
+            }
+        }
+    };
+    bar.finish_and_clear();
+    for c in &mut children {
+        let _ = c.wait();
+    }
+    let _ = stop_tx.send(());
+    let _ = rt.block_on(server);
+    let s = result?;
+    println!(
+        "collected {} interactions ({} successes, {:.1} %) over {} tasks into {} shards under {}",
+        s.actions_completed,
+        s.successes,
+        100.0 * s.successes as f64 / s.actions_completed.max(1) as f64,
+        s.tasks.len(),
+        shared.lock().shards().len(),
+        shards.display()
+    );
+    Ok(())
+}

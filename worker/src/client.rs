@@ -1,0 +1,83 @@
+//! The worker's side of the gRPC API: one connection, the bearer token on
+//! every call, and retries with backoff while the coordinator is away.
+
+use std::future::Future;
+use std::time::Duration;
+
+use actaim_proto::v1::coordinator_client::CoordinatorClient;
+use tonic::codegen::InterceptedService;
+use tonic::service::Interceptor;
+use tonic::transport::{Channel, Endpoint};
+use tonic::{Code, Request, Status};
+
+use crate::error::{Error, Result};
+
+/// Adds `authorization: Bearer <token>` to every call.
+#[derive(Clone)]
+pub struct Token(Option<tonic::metadata::MetadataValue<tonic::metadata::Ascii>>);
+
+impl Interceptor for Token {
+    fn call(&mut self, mut req: Request<()>) -> std::result::Result<Request<()>, Status> {
+        if let Some(v) = &self.0 {
+            req.metadata_mut().insert("authorization", v.clone());
+        }
+        Ok(req)
+    }
+}
+
+/// The client type.
+pub type Client = CoordinatorClient<InterceptedService<Channel, Token>>;
+
+/// A lazily connecting client: the channel reconnects by itself, so a
+/// coordinator that restarts is found again.
+pub fn connect(url: &str, token: Option<&str>) -> Result<Client> {
+    let endpoint = Endpoint::from_shared(url.to_string())
+        .map_err(|e| Error::Address(format!("{url}: {e}")))?
+        .connect_timeout(Duration::from_secs(2))
+        .tcp_nodelay(true);
+    let token = match token {
+        Some(t) => Some(format!("Bearer {t}").parse().map_err(|_| {
+            Error::Address("the token holds characters not allowed in metadata".into())
+        })?),
+        None => None,
+    };
+    Ok(
+        CoordinatorClient::with_interceptor(endpoint.connect_lazy(), Token(token))
+            .max_decoding_message_size(64 << 20),
+    )
+}
+
+/// Whether a status means "the coordinator is away, try again".
+fn transient(s: &Status) -> bool {
+    matches!(
+        s.code(),
+        Code::Unavailable
+            | Code::Unknown
+            | Code::DeadlineExceeded
+            | Code::Cancelled
+            | Code::Aborted
+    )
+}
+
+/// Runs `call` until it succeeds or fails for a reason other than the
+/// coordinator being away, backing off from 100 ms to 5 s, for at most
+/// `patience`.
+pub async fn with_retry<T, F, Fut>(what: &str, patience: Duration, mut call: F) -> Result<T>
+where
+    F: FnMut() -> Fut,
+    Fut: Future<Output = std::result::Result<T, Status>>,
+{
+    let start = tokio::time::Instant::now();
+    let mut delay = Duration::from_millis(100);
+    loop {
+        match call().await {
+            Ok(v) => return Ok(v),
+            Err(s) if transient(&s) && start.elapsed() < patience => {
+                tracing::warn!(what, code = ?s.code(), "coordinator away ({}); retrying in {:?}", s.message(), delay);
+                tokio::time::sleep(delay).await;
+                delay = (delay * 2).min(Duration::from_secs(5));
+            }
+            Err(s) => return Err(Error::Rpc(s)),
+        }
+    }
+}

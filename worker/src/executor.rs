@@ -1,0 +1,239 @@
+//! The synchronous half of a worker: a task's scene and observation (built
+//! once per task and cached), and the execution of a batch of actions in
+//! parallel: simulate, render the view after with the gripper out, label by
+//! the change in the depth embedding.
+
+use actaim_encoder::{DepthEncoder, embedding_change};
+use actaim_objects::Category;
+use actaim_objects::library::object;
+use actaim_shards::{
+    CameraParams, GripperPose, GroundTruth, Interaction, MAX_GRIPPER_POSES, TaskKey,
+    TaskObservation, subsample_trajectory,
+};
+use actaim_sim::{Action, Framing, ObjectModel, Observation, Scene, execute, observe, render_view};
+use glam::{Quat, Vec3};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::settings::CampaignSettings;
+
+/// Views fused into the TSDF during collection: all five (the paper fuses
+/// multi-view depth for training; the test setting uses the single view).
+const TSDF_VIEWS: [usize; 5] = [0, 1, 2, 3, 4];
+
+/// Everything a worker keeps about one task.
+pub struct TaskContext {
+    /// The shard record's task key.
+    pub key: TaskKey,
+    model: ObjectModel,
+    framing: Framing,
+    state: u32,
+    view: usize,
+    /// The observation before any action.
+    pub observation: Observation,
+    /// E(D0) and the encoder version it was computed with.
+    code_before: Option<(u32, Vec<f32>)>,
+}
+
+/// One executed action, ready for the shard and the report.
+pub struct Executed {
+    /// The shard record.
+    pub interaction: Interaction,
+    /// Ground truth (evaluation only channel).
+    pub ground_truth: GroundTruth,
+    /// Whether a label was computed (an encoder exists).
+    pub labeled: bool,
+}
+
+impl TaskContext {
+    /// Builds the task's scene and observation.
+    pub fn new(task: &actaim_proto::v1::Task, settings: &CampaignSettings) -> Result<Self> {
+        let category: Category = task
+            .category
+            .parse()
+            .map_err(|e: String| Error::Protocol(format!("task {}: {e}", task.task_id)))?;
+        let spec = object(category, task.instance)?;
+        let sim = &settings.worker.sim;
+        let obs = &settings.worker.observe;
+        let model = ObjectModel::from_spec(&spec, sim)?;
+        let framing = Framing::of(&model, sim, obs)?;
+        let scene = Scene::new(&model, task.state, sim)?;
+        let view = task.view as usize;
+        let observation = observe(&scene, &framing, view, &TSDF_VIEWS, obs)?;
+        Ok(Self {
+            key: TaskKey {
+                object: task.object.clone(),
+                category: task.category.clone(),
+                instance: task.instance,
+                state: task.state,
+                view: task.view,
+            },
+            model,
+            framing,
+            state: task.state,
+            view,
+            observation,
+            code_before: None,
+        })
+    }
+
+    /// The shard's per-task record.
+    pub fn shard_observation(&self) -> TaskObservation {
+        TaskObservation {
+            task: self.key.clone(),
+            camera: CameraParams::from_camera(&self.observation.camera),
+            depth_before: self.observation.depth.clone(),
+            cloud: self.observation.cloud.clone(),
+            tsdf: self.observation.tsdf.clone(),
+        }
+    }
+
+    /// Visible points (x y z flattened) and the camera eye.
+    pub fn points_and_eye(&self) -> (Vec<f32>, Vec<f32>) {
+        let points = self
+            .observation
+            .cloud
+            .points_world
+            .iter()
+            .flat_map(|p| p.to_array())
+            .collect();
+        (
+            points,
+            self.observation.camera.eye_world().to_array().to_vec(),
+        )
+    }
+
+    /// Number of DoFs (for lambda).
+    pub fn dof_count(&self) -> usize {
+        self.model.dof_count()
+    }
+
+    /// Executes `actions` (id, 10 floats, round) in parallel on the current
+    /// rayon pool, labeling with `encoder` when there is one.
+    pub fn execute_batch(
+        &mut self,
+        actions: &[(u64, [f32; 10], u32)],
+        lease_id: u64,
+        encoder: Option<(u32, &DepthEncoder)>,
+        settings: &CampaignSettings,
+    ) -> Result<Vec<Executed>> {
+        if let Some((version, enc)) = encoder
+            && self.code_before.as_ref().is_none_or(|(v, _)| *v != version)
+        {
+            self.code_before = Some((version, enc.encode(&self.observation.depth)?));
+        }
+        let lambda = settings.lambda_for(self.dof_count());
+        let this = &*self;
+        actions
+            .par_iter()
+            .map(|(id, values, round)| {
+                this.execute_one(*id, values, *round, lease_id, encoder, lambda, settings)
+            })
+            .collect()
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn execute_one(
+        &self,
+        action_id: u64,
+        values: &[f32; 10],
+        round: u32,
+        lease_id: u64,
+        encoder: Option<(u32, &DepthEncoder)>,
+        lambda: f32,
+        settings: &CampaignSettings,
+    ) -> Result<Executed> {
+        let sim = &settings.worker.sim;
+        let action = Action::from_vector(values);
+        let mut scene = Scene::new(&self.model, self.state, sim)?;
+        let before = scene.positions();
+        let fractions_before = scene.fractions();
+        // A rejected action (e.g. its start pose is inside the object) is
+        // still a result: nothing moved.
+        let (outcome, trajectory) = match execute(&mut scene, &action) {
+            Ok(o) => {
+                let poses: Vec<GripperPose> = o
+                    .trajectory
+                    .iter()
+                    .map(|s| GripperPose {
+                        t_s: s.t_s,
+                        position_world: s.palm_position,
+                        rotation_world: s.palm_rotation,
+                        opening_m: s.opening_m,
+                    })
+                    .collect();
+                (Some(o), subsample_trajectory(&poses, MAX_GRIPPER_POSES))
+            }
+            Err(actaim_sim::Error::InvalidAction(e)) => {
+                tracing::debug!(action_id, "rejected: {e}");
+                (
+                    None,
+                    vec![GripperPose {
+                        t_s: 0.0,
+                        position_world: Vec3::from_slice(&values[4..7]),
+                        rotation_world: Quat::from_slice(&values[0..4]).normalize(),
+                        opening_m: 0.0,
+                    }],
+                )
+            }
+            Err(e) => return Err(e.into()),
+        };
+        let depth_after = match &outcome {
+            Some(_) => {
+                render_view(
+                    &scene,
+                    &self.framing,
+                    self.view,
+                    &settings.worker.observe,
+                    false,
+                )?
+                .1
+            }
+            None => self.observation.depth.clone(),
+        };
+        let (label, change, encoder_version) = match (encoder, &self.code_before) {
+            (Some((version, enc)), Some((_, code0))) => {
+                let code1 = enc.encode(&depth_after)?;
+                let change = embedding_change(code0, &code1);
+                (change >= lambda, change, version)
+            }
+            _ => (false, 0.0, 0),
+        };
+        let after = outcome
+            .as_ref()
+            .map_or_else(|| before.clone(), |o| o.positions_after.clone());
+        let fractions_after = outcome
+            .as_ref()
+            .map_or_else(|| fractions_before.clone(), |o| o.fractions_after.clone());
+        let mode = outcome.as_ref().and_then(|o| o.mode).map(|m| {
+            (
+                m.dof as u32,
+                m.direction == actaim_objects::Direction::Increase,
+            )
+        });
+        Ok(Executed {
+            interaction: Interaction {
+                task_id: self.key.task_id(),
+                action_index: action_id,
+                lease_id,
+                round,
+                action: *values,
+                label,
+                embedding_change: change,
+                encoder_version,
+                depth_after,
+                gripper_trajectory: trajectory,
+            },
+            ground_truth: GroundTruth {
+                task_id: self.key.task_id(),
+                action_index: action_id,
+                positions_before: before,
+                positions_after: after,
+                fractions_before,
+                fractions_after,
+                mode,
+            },
+            labeled: encoder.is_some(),
+        })
+    }
+}

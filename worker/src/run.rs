@@ -1,0 +1,362 @@
+//! The lease loop: lease, (observe), execute, write, report, commit; until
+//! the campaign is done or shutdown is asked for (the batch in hand is
+//! finished first).
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use actaim_encoder::DepthEncoder;
+use actaim_proto::v1 as pb;
+use actaim_shards::ShardWriter;
+use tokio_stream::StreamExt;
+
+use crate::client::{Client, connect, with_retry};
+use crate::error::{Error, Result};
+use crate::executor::{Executed, TaskContext};
+use crate::settings::CampaignSettings;
+
+/// How a worker runs.
+#[derive(Clone, Debug)]
+pub struct WorkerOptions {
+    /// Coordinator URL, e.g. `http://127.0.0.1:50051`.
+    pub coordinator: String,
+    /// Where shards are written.
+    pub out_dir: PathBuf,
+    /// Simulation threads (default: the machine's cores).
+    pub threads: usize,
+    /// A name for logs.
+    pub name: String,
+    /// Bearer token (None: the coordinator runs without one).
+    pub token: Option<String>,
+    /// Rotate shard files at this size.
+    pub shard_max_bytes: u64,
+    /// How long to keep retrying while the coordinator is away.
+    pub patience: Duration,
+}
+
+impl WorkerOptions {
+    /// Defaults for `coordinator` writing to `out_dir`.
+    pub fn new(coordinator: &str, out_dir: PathBuf) -> Self {
+        Self {
+            coordinator: coordinator.to_string(),
+            out_dir,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            name: "worker".into(),
+            token: None,
+            shard_max_bytes: 64 << 20,
+            patience: Duration::from_secs(120),
+        }
+    }
+}
+
+/// What a worker did.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct WorkerSummary {
+    /// Its id at the coordinator.
+    pub worker_id: String,
+    /// Interactions counted by the coordinator.
+    pub counted: u64,
+    /// Shards committed.
+    pub shards: u64,
+    /// Batches dropped because their lease went stale.
+    pub dropped_batches: u64,
+}
+
+/// Runs the worker until the campaign is done or `stop` is set.
+pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<WorkerSummary> {
+    std::fs::create_dir_all(&options.out_dir)
+        .map_err(|e| Error::Protocol(format!("{}: {e}", options.out_dir.display())))?;
+    let mut client = connect(&options.coordinator, options.token.as_deref())?;
+    let reg = with_retry("register", options.patience, || {
+        let mut c = client.clone();
+        let req = pb::RegisterWorkerRequest {
+            name: options.name.clone(),
+            threads: options.threads as u32,
+        };
+        async move {
+            c.register_worker(req)
+                .await
+                .map(tonic::Response::into_inner)
+        }
+    })
+    .await?;
+    let settings = CampaignSettings::from_json(&reg.settings_json)?;
+    let worker_id = reg.worker_id.clone();
+    tracing::info!(worker = %worker_id, threads = options.threads, "registered");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads.max(1))
+        .build()
+        .map_err(|e| Error::Protocol(format!("thread pool: {e}")))?;
+    let pool = Arc::new(pool);
+    let mut tasks: HashMap<String, TaskContext> = HashMap::new();
+    let mut encoders: HashMap<u32, Arc<DepthEncoder>> = HashMap::new();
+    let mut summary = WorkerSummary {
+        worker_id: worker_id.clone(),
+        ..WorkerSummary::default()
+    };
+    let batch = reg.max_batch.max(1);
+    while !stop.load(Ordering::SeqCst) {
+        let resp = with_retry("lease", options.patience, || {
+            let mut c = client.clone();
+            let req = pb::LeaseBatchRequest {
+                worker_id: worker_id.clone(),
+                max_actions: batch,
+            };
+            async move { c.lease_batch(req).await.map(tonic::Response::into_inner) }
+        })
+        .await?;
+        let lease = match resp.outcome {
+            Some(pb::lease_batch_response::Outcome::Lease(l)) => l,
+            Some(pb::lease_batch_response::Outcome::RetryAfterMs(ms)) => {
+                tokio::time::sleep(Duration::from_millis(u64::from(ms.clamp(10, 5000)))).await;
+                continue;
+            }
+            Some(pb::lease_batch_response::Outcome::Done(_)) => break,
+            None => return Err(Error::Protocol("empty lease response".into())),
+        };
+        let task = lease
+            .task
+            .clone()
+            .ok_or_else(|| Error::Protocol("lease without task".into()))?;
+        if !tasks.contains_key(&task.task_id) {
+            let t = task.clone();
+            let s = settings.clone();
+            let ctx = run_blocking(&pool, move || TaskContext::new(&t, &s)).await?;
+            tasks.insert(task.task_id.clone(), ctx);
+        }
+        if lease.needs_observation {
+            let (points, eye) = tasks
+                .get(&task.task_id)
+                .map(TaskContext::points_and_eye)
+                .unwrap_or_default();
+            with_retry("observation", options.patience, || {
+                let mut c = client.clone();
+                let req = pb::ReportObservationRequest {
+                    worker_id: worker_id.clone(),
+                    lease_id: lease.lease_id,
+                    points: points.clone(),
+                    eye: eye.clone(),
+                };
+                async move { c.report_observation(req).await.map(|_| ()) }
+            })
+            .await?;
+            continue;
+        }
+        let encoder = if lease.encoder_version > 0 {
+            let enc = match encoders.entry(lease.encoder_version) {
+                std::collections::hash_map::Entry::Occupied(e) => Arc::clone(e.get()),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    let fetched =
+                        fetch_encoder(&mut client, lease.encoder_version, options.patience).await?;
+                    Arc::clone(e.insert(Arc::new(fetched)))
+                }
+            };
+            Some(enc)
+        } else {
+            None
+        };
+        match work_on(
+            &mut client,
+            &options,
+            &worker_id,
+            &lease,
+            &mut tasks,
+            encoder,
+            &settings,
+            &pool,
+        )
+        .await
+        {
+            Ok((counted, shards)) => {
+                summary.counted += counted;
+                summary.shards += shards;
+            }
+            Err(Error::Rpc(s))
+                if matches!(
+                    s.code(),
+                    tonic::Code::FailedPrecondition | tonic::Code::NotFound
+                ) =>
+            {
+                tracing::warn!(lease = lease.lease_id, "batch dropped: {}", s.message());
+                summary.dropped_batches += 1;
+            }
+            Err(e) => return Err(e),
+        }
+    }
+    tracing::info!(worker = %worker_id, counted = summary.counted, shards = summary.shards, "worker done");
+    Ok(summary)
+}
+
+/// Runs `f` on the worker's rayon pool without blocking the async runtime.
+async fn run_blocking<T: Send + 'static>(
+    pool: &Arc<rayon::ThreadPool>,
+    f: impl FnOnce() -> Result<T> + Send + 'static,
+) -> Result<T> {
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    pool.spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.await
+        .map_err(|_| Error::Protocol("simulation thread ended".into()))?
+}
+
+async fn fetch_encoder(
+    client: &mut Client,
+    version: u32,
+    patience: Duration,
+) -> Result<DepthEncoder> {
+    let bytes = with_retry("fetch encoder", patience, || {
+        let mut c = client.clone();
+        async move {
+            let mut stream = c
+                .fetch_encoder(pb::FetchEncoderRequest { version })
+                .await?
+                .into_inner();
+            let mut bytes = Vec::new();
+            while let Some(chunk) = stream.next().await {
+                bytes.extend_from_slice(&chunk?.data);
+            }
+            Ok(bytes)
+        }
+    })
+    .await?;
+    tracing::info!(version, bytes = bytes.len(), "encoder fetched");
+    Ok(DepthEncoder::from_bytes(&bytes)?)
+}
+
+/// One batch: execute, write one shard set, report, commit. Returns
+/// (counted, shards committed). Keeps the lease alive meanwhile.
+#[allow(clippy::too_many_arguments)]
+async fn work_on(
+    client: &mut Client,
+    options: &WorkerOptions,
+    worker_id: &str,
+    lease: &pb::Lease,
+    tasks: &mut HashMap<String, TaskContext>,
+    encoder: Option<Arc<DepthEncoder>>,
+    settings: &CampaignSettings,
+    pool: &Arc<rayon::ThreadPool>,
+) -> Result<(u64, u64)> {
+    let task_id = lease
+        .task
+        .as_ref()
+        .map(|t| t.task_id.clone())
+        .unwrap_or_default();
+    let mut actions = Vec::with_capacity(lease.actions.len());
+    for a in &lease.actions {
+        let values: [f32; 10] = a.values.as_slice().try_into().map_err(|_| {
+            Error::Protocol(format!(
+                "action {} has {} values, expected 10",
+                a.action_id,
+                a.values.len()
+            ))
+        })?;
+        actions.push((a.action_id, values, a.round));
+    }
+    // Keep the lease alive while working: extend at a third of its life.
+    let keepalive = {
+        let mut c = client.clone();
+        let worker_id = worker_id.to_string();
+        let lease_id = lease.lease_id;
+        tokio::spawn(async move {
+            loop {
+                tokio::time::sleep(Duration::from_secs(3)).await;
+                let req = pb::ExtendLeaseRequest {
+                    worker_id: worker_id.clone(),
+                    lease_id,
+                };
+                if let Err(s) = c.extend_lease(req).await {
+                    tracing::warn!(lease = lease_id, "extend failed: {}", s.message());
+                }
+            }
+        })
+    };
+    let mut ctx = tasks
+        .remove(&task_id)
+        .ok_or_else(|| Error::Protocol(format!("task {task_id} not prepared")))?;
+    let version = lease.encoder_version;
+    let settings_c = settings.clone();
+    let lease_id = lease.lease_id;
+    let out_dir = options.out_dir.clone();
+    let prefix = format!("{worker_id}-l{lease_id}");
+    let max_bytes = options.shard_max_bytes;
+    let pool_c = Arc::clone(pool);
+    let written = run_blocking(pool, move || {
+        let enc = encoder.as_deref().map(|e| (version, e));
+        let executed: Vec<Executed> =
+            pool_c.install(|| ctx.execute_batch(&actions, lease_id, enc, &settings_c))?;
+        let mut writer = ShardWriter::create(&out_dir, &prefix, max_bytes)?;
+        writer.write_task(&ctx.shard_observation())?;
+        let mut results = Vec::with_capacity(executed.len());
+        for e in &executed {
+            let pos = writer.write_interaction(&e.interaction, &e.ground_truth)?;
+            results.push(pb::ActionResult {
+                action_id: e.interaction.action_index,
+                label: e.interaction.label,
+                embedding_change: e.interaction.embedding_change,
+                labeled: e.labeled,
+                shard: pos.shard_file_name,
+                index_in_shard: u64::from(pos.index_in_shard),
+            });
+        }
+        let shards = writer.finish()?;
+        Ok((ctx, results, shards))
+    })
+    .await;
+    let (ctx, results, shards) = match written {
+        Ok(w) => w,
+        Err(e) => {
+            keepalive.abort();
+            return Err(e);
+        }
+    };
+    tasks.insert(task_id, ctx);
+    let outcome = report_and_commit(client, options, worker_id, lease_id, results, &shards).await;
+    keepalive.abort();
+    if outcome.is_err() {
+        // Refused: these files must never be mistaken for committed shards.
+        for s in &shards {
+            let _ = std::fs::remove_file(&s.path);
+        }
+    }
+    outcome
+}
+
+async fn report_and_commit(
+    client: &mut Client,
+    options: &WorkerOptions,
+    worker_id: &str,
+    lease_id: u64,
+    results: Vec<pb::ActionResult>,
+    shards: &[actaim_shards::ShardInfo],
+) -> Result<(u64, u64)> {
+    with_retry("report", options.patience, || {
+        let mut c = client.clone();
+        let req = pb::ReportBatchRequest {
+            worker_id: worker_id.to_string(),
+            lease_id,
+            results: results.clone(),
+        };
+        async move { c.report_batch(req).await.map(|_| ()) }
+    })
+    .await?;
+    let mut counted = 0;
+    for s in shards {
+        counted += with_retry("commit", options.patience, || {
+            let mut c = client.clone();
+            let req = pb::CommitShardRequest {
+                worker_id: worker_id.to_string(),
+                shard: s.file_name.clone(),
+                bytes: s.bytes,
+                interactions: u64::from(s.interactions),
+                location: s.path.display().to_string(),
+            };
+            async move { c.commit_shard(req).await.map(|r| r.into_inner().counted) }
+        })
+        .await?;
+    }
+    Ok((counted, shards.len() as u64))
+}
