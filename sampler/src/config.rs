@@ -40,6 +40,11 @@ pub struct SamplerConfig {
     pub reg_covar: f64,
     /// The campaign seed; rounds derive theirs from it, the task and round.
     pub seed: u64,
+    /// Split the mixture draws equally across its components instead of by
+    /// their weights, as the public ActAIM code does: a rare mode's cluster
+    /// gets as many tries as a common one's, which is what raises the share
+    /// of rare modes over the random policy.
+    pub equal_split: bool,
 }
 
 impl Default for SamplerConfig {
@@ -53,6 +58,7 @@ impl Default for SamplerConfig {
             em_tol: 1e-4,
             reg_covar: 1e-4,
             seed: 0,
+            equal_split: true,
         }
     }
 }

@@ -220,10 +220,15 @@ impl Gmm {
                 break;
             }
         }
-        let c = &self.components[k];
+        (k, self.sample_component(k, rng))
+    }
+
+    /// One raw draw from component `k` (clamped to the last component).
+    pub fn sample_component<R: Rng + ?Sized>(&self, k: usize, rng: &mut R) -> Action {
+        let c = &self.components[k.min(self.components.len() - 1)];
         let z = Vec10::from_fn(|_, _| standard_normal(rng));
         let x = c.mean + c.chol * z;
-        (k, std::array::from_fn(|i| x[i] as f32))
+        std::array::from_fn(|i| x[i] as f32)
     }
 
     /// `n` raw draws (see [`Gmm::sample_one`]).

@@ -156,8 +156,9 @@ pub fn round_batch(
         });
     }
     if let Some(gmm) = gmm {
-        for _ in n_random..m {
-            batch.push(gmm_action(gmm, surface, &mut rng));
+        for i in 0..m.saturating_sub(n_random) {
+            let component = config.equal_split.then_some(i % gmm.k());
+            batch.push(gmm_action(gmm, component, surface, &mut rng));
         }
     }
     batch.shuffle(&mut rng);
@@ -200,10 +201,19 @@ pub fn clean_draw(raw: &Action, surface: &VisibleSurface) -> Option<Action> {
     ))
 }
 
-fn gmm_action<R: Rng + ?Sized>(gmm: &Gmm, surface: &VisibleSurface, rng: &mut R) -> PlannedAction {
+fn gmm_action<R: Rng + ?Sized>(
+    gmm: &Gmm,
+    component: Option<usize>,
+    surface: &VisibleSurface,
+    rng: &mut R,
+) -> PlannedAction {
+    let draw = |rng: &mut R| match component {
+        Some(k) => (k, gmm.sample_component(k, rng)),
+        None => gmm.sample_one(rng),
+    };
     let mut last = None;
     for _ in 0..MAX_REDRAWS {
-        let (component, raw) = gmm.sample_one(rng);
+        let (component, raw) = draw(rng);
         if let Some(action) = clean_draw(&raw, surface) {
             return PlannedAction {
                 action,
@@ -215,7 +225,7 @@ fn gmm_action<R: Rng + ?Sized>(gmm: &Gmm, surface: &VisibleSurface, rng: &mut R)
     // Practically unreachable (it needs 16 draws in a row with |q| or |F|
     // below 1e-3); keep the mixture's point, take the rest from the random
     // policy so the batch is still full and valid.
-    let (component, raw) = last.unwrap_or_else(|| gmm.sample_one(rng));
+    let (component, raw) = last.unwrap_or_else(|| draw(rng));
     let p = surface.snap(point(&raw));
     let q: Quat = rotation_into(p - surface.eye, rng);
     PlannedAction {

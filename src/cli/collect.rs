@@ -117,7 +117,10 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
         let listener = tokio::net::TcpListener::bind(&a.listen)
             .await
             .with_context(|| format!("binding {}", a.listen))?;
-        tracing::info!(addr = %listener.local_addr()?, data = %a.data.display(), auth = token.is_some(), "coordinator listening");
+        let addr = listener.local_addr()?;
+        tracing::info!(%addr, data = %a.data.display(), auth = token.is_some(), "coordinator listening");
+        // On stdout, for scripts and tests that start it on port 0.
+        println!("listening on {addr}");
         serve(listener, shared, token, async {
             let _ = tokio::signal::ctrl_c().await;
         })
@@ -188,8 +191,16 @@ fn spawn_worker(
         .context("starting a worker process")
 }
 
+/// The label threshold that goes with the fixed random-weights encoder: its
+/// embedding changes are about 100x smaller than a trained autoencoder's
+/// (measured: moved parts 1e-3 to 3e-3, misses below 1e-4).
+const RANDOM_ENCODER_LAMBDA: f32 = 1e-3;
+
 pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
-    let config = load_campaign(&a.campaign)?;
+    let mut config = load_campaign(&a.campaign)?;
+    if a.encoder.is_none() && config.bootstrap_actions_per_task == 0 && config.lambda.is_none() {
+        config.lambda = Some(RANDOM_ENCODER_LAMBDA);
+    }
     let campaign = Campaign::open(config, &a.out.join("coordinator"))?;
     let shared = Shared::new(campaign);
     publish_initial(&shared, a.encoder.as_ref())?;

@@ -1,0 +1,263 @@
+//! The distributed collection with real processes on loopback: a
+//! coordinator and worker processes of the `actaim` binary.
+
+#![allow(clippy::unwrap_used)]
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use actaim_shards::ShardDir;
+
+const BIN: &str = env!("CARGO_BIN_EXE_actaim");
+
+fn campaign(dir: &Path, text: &str) -> std::path::PathBuf {
+    let p = dir.join("campaign.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const SMALL: &str = r#"
+name = "small"
+lambda = 0.001
+rounds = 2
+bootstrap_actions_per_task = 0
+max_batch = 8
+lease_timeout_s = 3.0
+[tasks]
+categories = ["storage_furniture", "door"]
+instances = [0]
+states = [0, 1]
+views = [2]
+[sampler]
+actions_per_round = 8
+"#;
+
+/// Kills a child process when dropped, so a failing test leaves nothing behind.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts a coordinator on a free port; returns it and its port.
+fn start_coordinator(campaign: &Path, data: &Path, encoder: &Path) -> (Proc, u16) {
+    let mut child = Command::new(BIN)
+        .args([
+            "coordinator",
+            "--campaign",
+            campaign.to_str().unwrap(),
+            "--listen",
+            "127.0.0.1:0",
+        ])
+        .args([
+            "--data",
+            data.to_str().unwrap(),
+            "--encoder",
+            encoder.to_str().unwrap(),
+        ])
+        .env("ACTAIM_TOKEN", "secret")
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if let Some(addr) = line.strip_prefix("listening on ") {
+                let _ = tx.send(addr.rsplit(':').next().and_then(|p| p.parse::<u16>().ok()));
+            }
+        }
+    });
+    let port = rx.recv_timeout(Duration::from_secs(60)).ok().flatten();
+    let proc = Proc(child);
+    (proc, port.expect("coordinator announced its address"))
+}
+
+fn start_worker(port: u16, out: &Path, name: &str) -> Proc {
+    Proc(
+        Command::new(BIN)
+            .args([
+                "worker",
+                "--coordinator",
+                &format!("http://127.0.0.1:{port}"),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["--threads", "1", "--name", name])
+            .env("ACTAIM_TOKEN", "secret")
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
+fn encoder_file(dir: &Path) -> std::path::PathBuf {
+    let d = actaim_encoder::EncoderDescription::default_for(128, 128).unwrap();
+    let bytes = actaim_encoder::DepthEncoder::random(d, 7)
+        .unwrap()
+        .to_bytes()
+        .unwrap();
+    let p = dir.join("encoder.safetensors");
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+fn wait(child: &mut Proc, limit: Duration) -> std::process::ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.0.try_wait().unwrap() {
+            return s;
+        }
+        assert!(
+            start.elapsed() < limit,
+            "process did not finish in {limit:?}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Action ids across the committed shards listed by the coordinator's store:
+/// every shard file that exists (refused ones are deleted by their worker).
+fn action_counts(shards: &Path) -> BTreeMap<u64, usize> {
+    let mut counts = BTreeMap::new();
+    for r in ShardDir::open(shards).unwrap().interactions() {
+        *counts
+            .entry(r.unwrap().interaction.action_index)
+            .or_insert(0) += 1;
+    }
+    counts
+}
+
+#[test]
+fn a_coordinator_and_two_workers_finish_a_campaign_exactly_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), SMALL);
+    let enc = encoder_file(dir.path());
+    let (coord, port) = start_coordinator(&c, &dir.path().join("data"), &enc);
+    let shards = dir.path().join("shards");
+    let mut w1 = start_worker(port, &shards, "a");
+    let mut w2 = start_worker(port, &shards, "b");
+    assert!(wait(&mut w1, Duration::from_secs(120)).success());
+    assert!(wait(&mut w2, Duration::from_secs(120)).success());
+    drop(coord);
+    let counts = action_counts(&shards);
+    // 4 tasks x 2 rounds x 8 actions, each exactly once.
+    assert_eq!(counts.len(), 64);
+    assert!(counts.values().all(|&n| n == 1), "duplicates: {counts:?}");
+    let dir_stats: Vec<(f32, bool)> = ShardDir::open(&shards)
+        .unwrap()
+        .ground_truth()
+        .map(|g| {
+            let g = g.unwrap();
+            (0.0, g.ground_truth.mode.is_some())
+        })
+        .collect();
+    assert_eq!(dir_stats.len(), 64);
+    if std::env::var("COLLECT_DEBUG").is_ok() {
+        let gt: BTreeMap<u64, bool> = ShardDir::open(&shards)
+            .unwrap()
+            .ground_truth()
+            .map(|g| {
+                let g = g.unwrap();
+                (g.ground_truth.action_index, g.ground_truth.mode.is_some())
+            })
+            .collect();
+        for r in ShardDir::open(&shards).unwrap().interactions() {
+            let r = r.unwrap();
+            eprintln!(
+                "DBG {} {:.5} {}",
+                r.interaction.task_id,
+                r.interaction.embedding_change,
+                gt[&r.interaction.action_index]
+            );
+        }
+    }
+}
+
+const ADAPTIVE: &str = r#"
+name = "adaptive"
+lambda = 0.001
+rounds = 4
+bootstrap_actions_per_task = 0
+max_batch = 16
+[tasks]
+categories = ["storage_furniture", "door", "table", "refrigerator", "safe", "box"]
+instances = [0, 1]
+states = [1]
+views = [2]
+[sampler]
+actions_per_round = 32
+"#;
+
+/// The paper's Fig. 2 claim, measured with ground truth (here only): the
+/// GMM rounds raise the share of the rarer modes among successful
+/// interactions compared with the random round on the same tasks.
+#[test]
+fn adaptive_rounds_raise_the_share_of_rare_modes() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), ADAPTIVE);
+    let enc = encoder_file(dir.path());
+    let (coord, port) = start_coordinator(&c, &dir.path().join("data"), &enc);
+    let shards = dir.path().join("shards");
+    let mut w1 = start_worker(port, &shards, "a");
+    let mut w2 = start_worker(port, &shards, "b");
+    assert!(wait(&mut w1, Duration::from_secs(600)).success());
+    assert!(wait(&mut w2, Duration::from_secs(600)).success());
+    drop(coord);
+    // Per task: mode counts among GT successes, random round vs GMM rounds.
+    let mut random: BTreeMap<String, BTreeMap<(u32, bool), usize>> = BTreeMap::new();
+    let mut adaptive: BTreeMap<String, BTreeMap<(u32, bool), usize>> = BTreeMap::new();
+    for g in ShardDir::open(&shards).unwrap().ground_truth() {
+        let g = g.unwrap();
+        let Some(mode) = g.ground_truth.mode else {
+            continue;
+        };
+        let side = if g.round == 0 {
+            &mut random
+        } else {
+            &mut adaptive
+        };
+        *side
+            .entry(g.ground_truth.task_id.clone())
+            .or_default()
+            .entry(mode)
+            .or_default() += 1;
+    }
+    // The share of each task's most common random-round mode, before and after.
+    let (mut before, mut after, mut tasks) = (0.0, 0.0, 0);
+    for (task, r) in &random {
+        let Some(a) = adaptive.get(task) else {
+            continue;
+        };
+        let (top, n_top) = r
+            .iter()
+            .max_by_key(|(_, n)| **n)
+            .map(|(m, n)| (*m, *n))
+            .unwrap();
+        let total_r: usize = r.values().sum();
+        let total_a: usize = a.values().sum();
+        if total_r < 2 || total_a < 2 {
+            continue;
+        }
+        before += n_top as f64 / total_r as f64;
+        after += *a.get(&top).unwrap_or(&0) as f64 / total_a as f64;
+        tasks += 1;
+        eprintln!("{task}: random {r:?} adaptive {a:?}");
+    }
+    assert!(tasks >= 4, "too few tasks with successes in both: {tasks}");
+    let (before, after) = (before / f64::from(tasks), after / f64::from(tasks));
+    eprintln!("dominant mode share: random {before:.3}, adaptive {after:.3} over {tasks} tasks");
+    assert!(
+        after < before,
+        "the rare modes did not gain: dominant share {before:.3} -> {after:.3}"
+    );
+}
