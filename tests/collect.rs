@@ -47,13 +47,18 @@ impl Drop for Proc {
 
 /// Starts a coordinator on a free port; returns it and its port.
 fn start_coordinator(campaign: &Path, data: &Path, encoder: &Path) -> (Proc, u16) {
+    start_coordinator_on(campaign, data, encoder, 0)
+}
+
+fn start_coordinator_on(campaign: &Path, data: &Path, encoder: &Path, port: u16) -> (Proc, u16) {
+    let listen = format!("127.0.0.1:{port}");
     let mut child = Command::new(BIN)
         .args([
             "coordinator",
             "--campaign",
             campaign.to_str().unwrap(),
             "--listen",
-            "127.0.0.1:0",
+            listen.as_str(),
         ])
         .args([
             "--data",
@@ -260,4 +265,109 @@ fn adaptive_rounds_raise_the_share_of_rare_modes() {
         after < before,
         "the rare modes did not gain: dominant share {before:.3} -> {after:.3}"
     );
+}
+
+/// The shard files the coordinator counts (ListShards), and the action ids
+/// in them.
+fn committed_action_counts(port: u16) -> BTreeMap<u64, usize> {
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let shards = rt.block_on(async {
+        let mut c = actaim_proto::v1::coordinator_client::CoordinatorClient::connect(format!(
+            "http://127.0.0.1:{port}"
+        ))
+        .await
+        .unwrap();
+        let mut req = tonic::Request::new(actaim_proto::v1::ListShardsRequest {});
+        req.metadata_mut()
+            .insert("authorization", "Bearer secret".parse().unwrap());
+        c.list_shards(req).await.unwrap().into_inner().shards
+    });
+    let mut counts = BTreeMap::new();
+    for s in shards {
+        let reader = actaim_shards::ShardReader::open(&s.location).unwrap();
+        for r in reader.interactions() {
+            *counts
+                .entry(r.unwrap().interaction.action_index)
+                .or_insert(0) += 1;
+        }
+    }
+    counts
+}
+
+const KILLS: &str = r#"
+name = "kills"
+lambda = 0.001
+rounds = 2
+bootstrap_actions_per_task = 0
+max_batch = 8
+lease_timeout_s = 2.0
+[tasks]
+categories = ["storage_furniture", "door", "table"]
+instances = [0, 1]
+states = [0, 1]
+views = [2]
+[sampler]
+actions_per_round = 8
+"#;
+
+const KILLS_TOTAL: usize = 3 * 2 * 2 * 2 * 8;
+
+fn kill9(p: &mut Proc) {
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(p.0.id() as i32),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .unwrap();
+    let _ = p.0.wait();
+}
+
+fn shard_files(dir: &Path) -> usize {
+    std::fs::read_dir(dir).map_or(0, |d| d.count())
+}
+
+#[test]
+fn a_worker_killed_mid_batch_loses_nothing_and_duplicates_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), KILLS);
+    let enc = encoder_file(dir.path());
+    let (_coord, port) = start_coordinator(&c, &dir.path().join("data"), &enc);
+    let shards = dir.path().join("shards");
+    let mut victim = start_worker(port, &shards, "victim");
+    let start = Instant::now();
+    while shard_files(&shards) < 3 {
+        assert!(start.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill9(&mut victim);
+    let mut w = start_worker(port, &shards, "survivor");
+    assert!(wait(&mut w, Duration::from_secs(300)).success());
+    let counts = committed_action_counts(port);
+    assert_eq!(counts.len(), KILLS_TOTAL, "lost interactions");
+    assert!(counts.values().all(|&n| n == 1), "duplicated interactions");
+}
+
+#[test]
+fn a_coordinator_killed_and_restarted_resumes_the_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), KILLS);
+    let enc = encoder_file(dir.path());
+    let data = dir.path().join("data");
+    let (mut coord, port) = start_coordinator(&c, &data, &enc);
+    let shards = dir.path().join("shards");
+    let mut w1 = start_worker(port, &shards, "a");
+    let mut w2 = start_worker(port, &shards, "b");
+    let start = Instant::now();
+    while shard_files(&shards) < 6 {
+        assert!(start.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill9(&mut coord);
+    std::thread::sleep(Duration::from_millis(500));
+    let (_coord, port2) = start_coordinator_on(&c, &data, &enc, port);
+    assert_eq!(port, port2);
+    assert!(wait(&mut w1, Duration::from_secs(300)).success());
+    assert!(wait(&mut w2, Duration::from_secs(300)).success());
+    let counts = committed_action_counts(port);
+    assert_eq!(counts.len(), KILLS_TOTAL, "lost interactions");
+    assert!(counts.values().all(|&n| n == 1), "duplicated interactions");
 }

@@ -242,7 +242,8 @@ impl Campaign {
             threads,
             last_seen_unix_ms: now_ms,
         };
-        let mut c = Changes::default();
+        // Durable: a worker must still be known after a restart.
+        let mut c = Changes::durable();
         c.worker(&id, &record)?;
         c.meta("counters", &self.counters)?;
         self.store.apply(c)?;

@@ -281,7 +281,11 @@ async fn work_on(
     let settings_c = settings.clone();
     let lease_id = lease.lease_id;
     let out_dir = options.out_dir.clone();
-    let prefix = format!("{worker_id}-l{lease_id}");
+    // Unique even if a restarted coordinator hands out a lease id again.
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis());
+    let prefix = format!("{worker_id}-{stamp}-l{lease_id}");
     let max_bytes = options.shard_max_bytes;
     let pool_c = Arc::clone(pool);
     let written = run_blocking(pool, move || {

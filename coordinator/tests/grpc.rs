@@ -1,0 +1,269 @@
+//! The real gRPC server on a loopback port: every bad request gets its
+//! status code and a message that says what was wrong; health and
+//! reflection answer.
+
+#![allow(clippy::unwrap_used)]
+
+use actaim_coordinator::config::TaskSelection;
+use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve};
+use actaim_objects::Category;
+use actaim_proto::v1 as pb;
+use actaim_proto::v1::coordinator_client::CoordinatorClient;
+use tonic::Code;
+use tonic::transport::Channel;
+
+async fn server(dir: &std::path::Path) -> (String, tokio::sync::oneshot::Sender<()>) {
+    let mut config = CampaignConfig {
+        tasks: TaskSelection {
+            categories: vec![Category::Door],
+            instances: vec![0],
+            states: vec![0],
+            views: vec![2],
+            train_split_only: true,
+        },
+        bootstrap_actions_per_task: 2,
+        max_batch: 4,
+        ..CampaignConfig::default()
+    };
+    config.sampler.actions_per_round = 4;
+    let shared = Shared::new(Campaign::open(config, dir).unwrap());
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let url = format!("http://{}", listener.local_addr().unwrap());
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    tokio::spawn(serve(listener, shared, Some("secret".into()), async {
+        let _ = rx.await;
+    }));
+    (url, tx)
+}
+
+fn authed<T>(msg: T) -> tonic::Request<T> {
+    let mut r = tonic::Request::new(msg);
+    r.metadata_mut()
+        .insert("authorization", "Bearer secret".parse().unwrap());
+    r
+}
+
+async fn client(url: &str) -> CoordinatorClient<Channel> {
+    CoordinatorClient::connect(url.to_string()).await.unwrap()
+}
+
+#[tokio::test]
+async fn bad_requests_get_their_codes_and_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let (url, _stop) = server(dir.path()).await;
+    let mut c = client(&url).await;
+
+    // No token, wrong token.
+    let e = c
+        .campaign_status(pb::CampaignStatusRequest {})
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::Unauthenticated, "{e}");
+    let mut wrong = tonic::Request::new(pb::CampaignStatusRequest {});
+    wrong
+        .metadata_mut()
+        .insert("authorization", "Bearer nope".parse().unwrap());
+    assert_eq!(
+        c.campaign_status(wrong).await.unwrap_err().code(),
+        Code::Unauthenticated
+    );
+
+    // Unknown worker.
+    let e = c
+        .lease_batch(authed(pb::LeaseBatchRequest {
+            worker_id: "w99".into(),
+            max_actions: 1,
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::NotFound);
+    assert!(e.message().contains("unknown worker"), "{}", e.message());
+
+    let w = c
+        .register_worker(authed(pb::RegisterWorkerRequest {
+            name: "t".into(),
+            threads: 1,
+        }))
+        .await
+        .unwrap()
+        .into_inner()
+        .worker_id;
+    // Oversize batch.
+    let e = c
+        .lease_batch(authed(pb::LeaseBatchRequest {
+            worker_id: w.clone(),
+            max_actions: 99,
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::InvalidArgument);
+    assert!(e.message().contains("max_batch"), "{}", e.message());
+
+    // The first lease asks for the observation; NaN points are refused.
+    let lease = match c
+        .lease_batch(authed(pb::LeaseBatchRequest {
+            worker_id: w.clone(),
+            max_actions: 4,
+        }))
+        .await
+        .unwrap()
+        .into_inner()
+        .outcome
+        .unwrap()
+    {
+        pb::lease_batch_response::Outcome::Lease(l) => l,
+        other => panic!("{other:?}"),
+    };
+    assert!(lease.needs_observation);
+    let bad = pb::ReportObservationRequest {
+        worker_id: w.clone(),
+        lease_id: lease.lease_id,
+        points: vec![f32::NAN, 0.0, 0.0],
+        eye: vec![1.0, 0.0, 0.0],
+    };
+    let e = c.report_observation(authed(bad)).await.unwrap_err();
+    assert_eq!(e.code(), Code::InvalidArgument);
+    assert!(e.message().contains("not finite"), "{}", e.message());
+    let points: Vec<f32> = (0..30).flat_map(|i| [0.3, i as f32 * 0.01, 0.5]).collect();
+    c.report_observation(authed(pb::ReportObservationRequest {
+        worker_id: w.clone(),
+        lease_id: lease.lease_id,
+        points,
+        eye: vec![2.0, 0.0, 1.0],
+    }))
+    .await
+    .unwrap();
+
+    // Unknown lease; a report for an action that is not in the lease; NaN.
+    let e = c
+        .report_batch(authed(pb::ReportBatchRequest {
+            worker_id: w.clone(),
+            lease_id: 12345,
+            results: vec![],
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::NotFound);
+    let lease = match c
+        .lease_batch(authed(pb::LeaseBatchRequest {
+            worker_id: w.clone(),
+            max_actions: 4,
+        }))
+        .await
+        .unwrap()
+        .into_inner()
+        .outcome
+        .unwrap()
+    {
+        pb::lease_batch_response::Outcome::Lease(l) => l,
+        other => panic!("{other:?}"),
+    };
+    let result = |id: u64, change: f32| pb::ActionResult {
+        action_id: id,
+        label: false,
+        embedding_change: change,
+        labeled: false,
+        shard: "s0.mcap".into(),
+        index_in_shard: 0,
+    };
+    let e = c
+        .report_batch(authed(pb::ReportBatchRequest {
+            worker_id: w.clone(),
+            lease_id: lease.lease_id,
+            results: vec![result(999_999, 0.0)],
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::InvalidArgument);
+    let id = lease.actions[0].action_id;
+    let e = c
+        .report_batch(authed(pb::ReportBatchRequest {
+            worker_id: w.clone(),
+            lease_id: lease.lease_id,
+            results: vec![result(id, f32::NAN)],
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::InvalidArgument);
+    // A shard that claims interactions nobody reported.
+    let e = c
+        .commit_shard(authed(pb::CommitShardRequest {
+            worker_id: w.clone(),
+            shard: "s9.mcap".into(),
+            bytes: 10,
+            interactions: 3,
+            location: "x".into(),
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::FailedPrecondition);
+    // Another worker's lease is a stale one for it.
+    let other = c
+        .register_worker(authed(pb::RegisterWorkerRequest {
+            name: "o".into(),
+            threads: 1,
+        }))
+        .await
+        .unwrap()
+        .into_inner()
+        .worker_id;
+    let e = c
+        .extend_lease(authed(pb::ExtendLeaseRequest {
+            worker_id: other,
+            lease_id: lease.lease_id,
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::FailedPrecondition);
+    // No encoder yet.
+    let e = c
+        .fetch_encoder(authed(pb::FetchEncoderRequest { version: 0 }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::NotFound);
+}
+
+#[tokio::test]
+async fn encoders_round_trip_and_health_answers() {
+    let dir = tempfile::tempdir().unwrap();
+    let (url, _stop) = server(dir.path()).await;
+    let mut c = client(&url).await;
+    let blob: Vec<u8> = (0..3_000_000u32).map(|i| (i % 251) as u8).collect();
+    let chunks: Vec<pb::EncoderChunk> = blob
+        .chunks(1 << 20)
+        .map(|d| pb::EncoderChunk {
+            version: 0,
+            data: d.to_vec(),
+        })
+        .collect();
+    let v = c
+        .publish_encoder(authed(tokio_stream::iter(chunks)))
+        .await
+        .unwrap()
+        .into_inner()
+        .version;
+    assert_eq!(v, 1);
+    let mut stream = c
+        .fetch_encoder(authed(pb::FetchEncoderRequest { version: 1 }))
+        .await
+        .unwrap()
+        .into_inner();
+    let mut got = Vec::new();
+    while let Some(chunk) = tokio_stream::StreamExt::next(&mut stream).await {
+        got.extend(chunk.unwrap().data);
+    }
+    assert_eq!(got, blob);
+    let channel = Channel::from_shared(url).unwrap().connect().await.unwrap();
+    let mut health = tonic_health::pb::health_client::HealthClient::new(channel);
+    let r = health
+        .check(tonic_health::pb::HealthCheckRequest {
+            service: "actaim.v1.Coordinator".into(),
+        })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(
+        r.status,
+        tonic_health::pb::health_check_response::ServingStatus::Serving as i32
+    );
+}
