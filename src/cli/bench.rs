@@ -8,6 +8,12 @@ use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 
 #[derive(Subcommand, Debug)]
 pub enum BenchCommand {
+    /// End-to-end collection, lease latency, GMM refit.
+    Collect {
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Episodes, depth images and TSDF fusion per second on one core.
     Sim {
         /// One JSON object instead of the table.
@@ -21,6 +27,42 @@ pub enum BenchCommand {
 
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
+        BenchCommand::Collect { json } => {
+            let r = super::bench_collect::run()?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+                return Ok(());
+            }
+            let mut t = Table::new();
+            t.load_preset(UTF8_FULL_CONDENSED);
+            t.set_header(["measure", "value", "target"]);
+            t.add_row([
+                "labeled interactions / s, one worker core".to_string(),
+                format!("{:.0}", r.interactions_per_s_per_core),
+                ">= 100".into(),
+            ]);
+            t.add_row([
+                "scaling, 1 -> 2 worker processes".to_string(),
+                format!("{:.0} %", 100.0 * r.scaling_1_to_2),
+                ">= 90 %".into(),
+            ]);
+            t.add_row([
+                "lease p50 / p99, 64 concurrent workers (ms)".to_string(),
+                format!("{:.2} / {:.2}", r.lease_p50_ms, r.lease_p99_ms),
+                "p99 <= 2".into(),
+            ]);
+            t.add_row([
+                "GMM refit, 1,600 samples, K <= 7 (ms)".to_string(),
+                format!("{:.1}", r.gmm_refit_ms),
+                "<= 20".into(),
+            ]);
+            println!("{t}");
+            println!(
+                "{} interactions per end-to-end run (process start and task set-up included)",
+                r.interactions_per_run
+            );
+            Ok(())
+        }
         BenchCommand::Sim { json, seconds } => {
             if !(seconds.is_finite() && (0.01..=600.0).contains(&seconds)) {
                 anyhow::bail!("--seconds must be between 0.01 and 600, got {seconds}");

@@ -1,6 +1,7 @@
 //! The subcommands: one file each, a clap struct and a `run`.
 
 mod bench;
+mod bench_collect;
 mod collect;
 mod interact;
 mod objects;

@@ -1,0 +1,259 @@
+//! `actaim bench collect`: the collection measured end to end (worker
+//! processes against an in-process coordinator on loopback), the
+//! coordinator's lease latency under 64 concurrent simulated workers, and
+//! the GMM refit.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve};
+use actaim_proto::v1 as pb;
+use actaim_proto::v1::coordinator_client::CoordinatorClient;
+use anyhow::Context;
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+const TOKEN: &str = "bench";
+
+/// The figures.
+#[derive(Debug, Serialize)]
+pub struct CollectBench {
+    /// Labeled interactions per second by one single-threaded worker process.
+    pub interactions_per_s_per_core: f64,
+    /// Two processes' rate over twice one process's rate.
+    pub scaling_1_to_2: f64,
+    /// Lease hand-out p99 with 64 concurrent simulated workers.
+    pub lease_p99_ms: f64,
+    /// Lease hand-out median, same run.
+    pub lease_p50_ms: f64,
+    /// GMM refit on 1,600 successes, K up to 7 by BIC.
+    pub gmm_refit_ms: f64,
+    /// Interactions per end-to-end run.
+    pub interactions_per_run: u64,
+}
+
+fn bench_campaign(tasks: usize) -> anyhow::Result<CampaignConfig> {
+    let mut c = CampaignConfig::embedded_default()?;
+    c.name = "bench".into();
+    c.rounds = 2;
+    c.lambda = Some(1e-3);
+    c.max_batch = 16;
+    c.sampler.actions_per_round = 24;
+    let keys = c.task_keys()?;
+    let keep: Vec<actaim_objects::Category> = keys.iter().map(|k| k.category).collect();
+    let mut cats = keep;
+    cats.dedup();
+    c.tasks.categories = cats.into_iter().take(tasks.div_ceil(3).max(1)).collect();
+    c.tasks.instances = vec![0];
+    Ok(c)
+}
+
+fn random_encoder_bytes() -> anyhow::Result<Vec<u8>> {
+    let d = actaim_encoder::EncoderDescription::default_for(128, 128)?;
+    Ok(actaim_encoder::DepthEncoder::random(d, 0)?.to_bytes()?)
+}
+
+/// One end-to-end run with `workers` single-threaded worker processes;
+/// returns (interactions, seconds).
+fn end_to_end(
+    rt: &tokio::runtime::Runtime,
+    dir: &Path,
+    workers: usize,
+) -> anyhow::Result<(u64, f64)> {
+    let config = bench_campaign(12)?;
+    let shared = Shared::new(Campaign::open(config, &dir.join("coordinator"))?);
+    shared.lock().publish_encoder(random_encoder_bytes()?)?;
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let port = rt.block_on(async {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
+        let port = listener.local_addr()?.port();
+        let s = shared.clone();
+        tokio::spawn(serve(listener, s, Some(TOKEN.into()), async {
+            let _ = stop_rx.await;
+        }));
+        anyhow::Ok(port)
+    })?;
+    let exe = std::env::current_exe()?;
+    let start = Instant::now();
+    let mut children = Vec::new();
+    for i in 0..workers {
+        children.push(
+            Command::new(&exe)
+                .args([
+                    "worker",
+                    "--coordinator",
+                    &format!("http://127.0.0.1:{port}"),
+                ])
+                .args([
+                    "--out",
+                    &dir.join("shards").display().to_string(),
+                    "--threads",
+                    "1",
+                ])
+                .args(["--name", &format!("bench-{i}")])
+                .env("ACTAIM_TOKEN", TOKEN)
+                .env("RUST_LOG", "error")
+                .stdout(Stdio::null())
+                .spawn()
+                .context("starting a worker")?,
+        );
+    }
+    for mut c in children {
+        c.wait()?;
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let done = shared.lock().status().actions_completed;
+    let _ = stop_tx.send(());
+    Ok((done, seconds))
+}
+
+/// 64 simulated workers lease, report fake results and commit as fast as
+/// they can; returns lease latencies in ms.
+fn lease_latencies(rt: &tokio::runtime::Runtime, dir: &Path) -> anyhow::Result<Vec<f64>> {
+    let mut config = CampaignConfig::embedded_default()?;
+    config.name = "bench-leases".into();
+    let shared = Shared::new(Campaign::open(config, dir)?);
+    shared.lock().publish_encoder(vec![1])?;
+    rt.block_on(async {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
+        let url = format!("http://{}", listener.local_addr()?);
+        let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+        tokio::spawn(serve(listener, shared.clone(), None, async {
+            let _ = stop_rx.await;
+        }));
+        let mut handles = Vec::new();
+        for w in 0..64 {
+            let url = url.clone();
+            handles.push(tokio::spawn(async move {
+                let mut c = CoordinatorClient::connect(url).await?;
+                let id = c
+                    .register_worker(pb::RegisterWorkerRequest {
+                        name: format!("sim-{w}"),
+                        threads: 1,
+                    })
+                    .await?
+                    .into_inner()
+                    .worker_id;
+                let mut times = Vec::new();
+                for i in 0..20 {
+                    let t0 = Instant::now();
+                    let r = c
+                        .lease_batch(pb::LeaseBatchRequest {
+                            worker_id: id.clone(),
+                            max_actions: 16,
+                        })
+                        .await?
+                        .into_inner();
+                    times.push(t0.elapsed().as_secs_f64() * 1e3);
+                    let Some(pb::lease_batch_response::Outcome::Lease(l)) = r.outcome else {
+                        tokio::time::sleep(Duration::from_millis(5)).await;
+                        continue;
+                    };
+                    if l.needs_observation {
+                        let points: Vec<f32> = (0..300)
+                            .flat_map(|k| [0.3, k as f32 * 0.002, 0.5])
+                            .collect();
+                        c.report_observation(pb::ReportObservationRequest {
+                            worker_id: id.clone(),
+                            lease_id: l.lease_id,
+                            points,
+                            eye: vec![2.0, 0.0, 1.0],
+                        })
+                        .await?;
+                        continue;
+                    }
+                    let shard = format!("{id}-{i}.mcap");
+                    let results = l
+                        .actions
+                        .iter()
+                        .enumerate()
+                        .map(|(k, a)| pb::ActionResult {
+                            action_id: a.action_id,
+                            label: k % 3 == 0,
+                            embedding_change: 0.01,
+                            labeled: true,
+                            shard: shard.clone(),
+                            index_in_shard: k as u64,
+                        })
+                        .collect::<Vec<_>>();
+                    let n = results.len() as u64;
+                    c.report_batch(pb::ReportBatchRequest {
+                        worker_id: id.clone(),
+                        lease_id: l.lease_id,
+                        results,
+                    })
+                    .await?;
+                    c.commit_shard(pb::CommitShardRequest {
+                        worker_id: id.clone(),
+                        shard,
+                        bytes: 1,
+                        interactions: n,
+                        location: String::new(),
+                    })
+                    .await?;
+                }
+                anyhow::Ok(times)
+            }));
+        }
+        let mut all = Vec::new();
+        for h in handles {
+            all.extend(h.await??);
+        }
+        let _ = stop_tx.send(());
+        anyhow::Ok(all)
+    })
+}
+
+fn gmm_refit_ms() -> anyhow::Result<f64> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let centers: Vec<[f32; 10]> = (0..5)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)))
+        .collect();
+    let samples: Vec<[f32; 10]> = (0..1600)
+        .map(|i| {
+            let c = centers[i % 5];
+            std::array::from_fn(|d| c[d] + rng.random_range(-0.05..0.05))
+        })
+        .collect();
+    let config = actaim_sampler::SamplerConfig::default();
+    let mut times = Vec::new();
+    for round in 0..5 {
+        let t0 = Instant::now();
+        std::hint::black_box(actaim_sampler::refit(&config, 3, 7, round, &samples)?);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Runs every measurement.
+pub fn run() -> anyhow::Result<CollectBench> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let gmm = gmm_refit_ms()?;
+    let dir = tempfile::tempdir()?;
+    let (n1, s1) = end_to_end(&rt, &dir.path().join("one"), 1)?;
+    let (n2, s2) = end_to_end(&rt, &dir.path().join("two"), 2)?;
+    let rate1 = n1 as f64 / s1;
+    let rate2 = n2 as f64 / s2;
+    let mut lat = lease_latencies(&rt, &dir.path().join("leases"))?;
+    lat.sort_by(f64::total_cmp);
+    Ok(CollectBench {
+        interactions_per_s_per_core: rate1,
+        scaling_1_to_2: rate2 / (2.0 * rate1),
+        lease_p99_ms: percentile(&lat, 0.99),
+        lease_p50_ms: percentile(&lat, 0.5),
+        gmm_refit_ms: gmm,
+        interactions_per_run: n1,
+    })
+}
