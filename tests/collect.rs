@@ -59,6 +59,8 @@ fn start_coordinator_on(campaign: &Path, data: &Path, encoder: &Path, port: u16)
             campaign.to_str().unwrap(),
             "--listen",
             listen.as_str(),
+            "--metrics",
+            "127.0.0.1:0",
         ])
         .args([
             "--data",
@@ -370,4 +372,42 @@ fn a_coordinator_killed_and_restarted_resumes_the_campaign() {
     let counts = committed_action_counts(port);
     assert_eq!(counts.len(), KILLS_TOTAL, "lost interactions");
     assert!(counts.values().all(|&n| n == 1), "duplicated interactions");
+}
+
+#[test]
+fn sigterm_lets_a_worker_finish_its_batch_and_stop() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), KILLS);
+    let enc = encoder_file(dir.path());
+    let (_coord, port) = start_coordinator(&c, &dir.path().join("data"), &enc);
+    let shards = dir.path().join("shards");
+    let mut first = start_worker(port, &shards, "first");
+    let start = Instant::now();
+    while shard_files(&shards) < 2 {
+        assert!(start.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(first.0.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let status = wait(&mut first, Duration::from_secs(60));
+    assert!(
+        status.success(),
+        "a worker stops cleanly on SIGTERM: {status}"
+    );
+    let mut second = start_worker(port, &shards, "second");
+    assert!(wait(&mut second, Duration::from_secs(300)).success());
+    let counts = committed_action_counts(port);
+    assert_eq!(counts.len(), KILLS_TOTAL);
+    assert!(counts.values().all(|&n| n == 1));
+    // Its batch was finished and committed, not left for the lease to expire.
+    assert!(
+        !shards.read_dir().unwrap().any(|e| e
+            .unwrap()
+            .path()
+            .extension()
+            .is_some_and(|x| x == "tmp"))
+    );
 }

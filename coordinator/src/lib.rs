@@ -13,11 +13,13 @@
 //! - [`records`]: what is stored; [`store`]: the redb tables.
 //! - [`campaign`]: the state machine ([`Campaign`]).
 //! - [`service`]: the gRPC service over it, with the token check.
+//! - [`metrics`]: the Prometheus text endpoint.
 //! - [`error`]: [`Error`] and its one mapping to gRPC status codes.
 
 pub mod campaign;
 pub mod config;
 pub mod error;
+pub mod metrics;
 pub mod records;
 pub mod service;
 pub mod store;

@@ -267,3 +267,39 @@ async fn encoders_round_trip_and_health_answers() {
         tonic_health::pb::health_check_response::ServingStatus::Serving as i32
     );
 }
+
+#[tokio::test]
+async fn the_metrics_endpoint_speaks_prometheus_text() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let dir = tempfile::tempdir().unwrap();
+    let shared = Shared::new(Campaign::open(CampaignConfig::default(), dir.path()).unwrap());
+    shared.lock().register_worker("w", 1, 0).unwrap();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    tokio::spawn(actaim_coordinator::metrics::serve_metrics(
+        listener,
+        shared,
+        std::future::pending(),
+    ));
+    let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+    s.write_all(b"GET /metrics HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
+    let mut body = String::new();
+    s.read_to_string(&mut body).await.unwrap();
+    assert!(body.starts_with("HTTP/1.1 200 OK"), "{body}");
+    for name in [
+        "actaim_actions_issued_total 0",
+        "actaim_actions_completed_total 0",
+        "actaim_lease_reissues_total 0",
+        "actaim_workers 1",
+        "# TYPE actaim_task_success_rate gauge",
+    ] {
+        assert!(body.contains(name), "missing {name} in {body}");
+    }
+    let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
+    s.write_all(b"GET /other HTTP/1.1\r\n\r\n").await.unwrap();
+    let mut body = String::new();
+    s.read_to_string(&mut body).await.unwrap();
+    assert!(body.starts_with("HTTP/1.1 404"), "{body}");
+}

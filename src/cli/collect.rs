@@ -30,6 +30,9 @@ pub struct CoordinatorArgs {
     /// A depth encoder bundle to publish at start (e.g. a trained one).
     #[arg(long)]
     encoder: Option<PathBuf>,
+    /// Address of the Prometheus text endpoint (`GET /metrics`).
+    #[arg(long, default_value = "127.0.0.1:9464")]
+    metrics: String,
     #[command(flatten)]
     token: TokenArgs,
 }
@@ -118,6 +121,11 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
             .await
             .with_context(|| format!("binding {}", a.listen))?;
         let addr = listener.local_addr()?;
+        let metrics = tokio::net::TcpListener::bind(&a.metrics)
+            .await
+            .with_context(|| format!("binding the metrics endpoint {}", a.metrics))?;
+        tracing::info!(addr = %metrics.local_addr()?, "metrics at /metrics");
+        tokio::spawn(actaim_coordinator::metrics::serve_metrics(metrics, shared.clone(), std::future::pending()));
         tracing::info!(%addr, data = %a.data.display(), auth = token.is_some(), "coordinator listening");
         // On stdout, for scripts and tests that start it on port 0.
         println!("listening on {addr}");
