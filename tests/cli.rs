@@ -279,3 +279,56 @@ fn the_main_job_writes_pictures_and_tables() {
         std::fs::read_to_string(out2.join("random_interaction.csv")).unwrap()
     );
 }
+
+#[test]
+fn collect_then_inspect_and_recover_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let campaign = dir.path().join("c.toml");
+    std::fs::write(
+        &campaign,
+        "name = \"cli\"\nrounds = 1\nbootstrap_actions_per_task = 0\nmax_batch = 8\n[tasks]\ncategories = [\"door\"]\ninstances = [0]\nstates = [1]\nviews = [2]\n[sampler]\nactions_per_round = 8\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let text = ok(&[
+        "collect",
+        "--campaign",
+        campaign.to_str().unwrap(),
+        "--workers",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(text.contains("collected 8 interactions"), "{text}");
+    let shards = out.join("shards");
+    let v: serde_json::Value = serde_json::from_str(&ok(&[
+        "shards",
+        "inspect",
+        shards.to_str().unwrap(),
+        "--json",
+    ]))
+    .unwrap();
+    assert_eq!(v["interactions"], 8);
+    assert_eq!(v["tasks"].as_array().unwrap().len(), 1);
+    assert!(v["positives"].as_u64().is_some());
+    // Cut a shard short and recover it.
+    let file = std::fs::read_dir(&shards)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let e = fails(&["shards", "inspect", cut.to_str().unwrap()]);
+    assert!(e.contains("cut.mcap"), "{e}");
+    let fixed = dir.path().join("fixed.mcap");
+    let text = ok(&[
+        "shards",
+        "recover",
+        cut.to_str().unwrap(),
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(text.contains("recovered"), "{text}");
+    ok(&["shards", "inspect", fixed.to_str().unwrap()]);
+}
