@@ -1,12 +1,14 @@
-//! The random interaction policy: the paper's round 0 of data collection and
-//! the "random" baseline. A point uniform over the visible object points, an
-//! orientation uniform among those whose approach goes into the visible
-//! surface (away from the camera), and a direction F uniform on the sphere.
+//! The random interaction policy in the simulator: the "random" baseline and
+//! the main job's interactions. The draw itself (a point uniform over the
+//! visible object points, an orientation uniform among those whose approach
+//! goes into the visible surface, F uniform on the sphere) lives in
+//! `actaim_sampler`; this module executes it, redrawing start poses inside
+//! the object.
 
-use glam::{Quat, Vec3};
+use glam::Vec3;
 use rand::Rng;
 
-use crate::action::{Action, ActionError, rotation_from_approach};
+use crate::action::{Action, ActionError};
 use crate::config::SimConfig;
 use crate::episode::{Outcome, execute};
 use crate::error::{Error, Result};
@@ -61,40 +63,15 @@ pub fn random_trial<R: Rng + ?Sized>(
     })
 }
 
-/// A unit vector uniform on the sphere.
-pub fn uniform_unit<R: Rng + ?Sized>(rng: &mut R) -> Vec3 {
-    loop {
-        let v = Vec3::new(
-            rng.random_range(-1.0..=1.0),
-            rng.random_range(-1.0..=1.0),
-            rng.random_range(-1.0..=1.0),
-        );
-        let n2 = v.length_squared();
-        if n2 > 1e-4 && n2 <= 1.0 {
-            return v / n2.sqrt();
-        }
-    }
-}
-
-/// A random action on `points_world` (non-empty) seen from `eye_world`;
+/// A random action on `points_world` seen from `eye_world` (the policy's one
+/// home is `actaim_sampler::random_action`, which the coordinator uses too);
 /// `None` when there is no point to act on.
 pub fn random_action<R: Rng + ?Sized>(
     points_world: &[Vec3],
     eye_world: Vec3,
     rng: &mut R,
 ) -> Option<Action> {
-    if points_world.is_empty() {
-        return None;
-    }
-    let point = points_world[rng.random_range(0..points_world.len())];
-    let into_surface = (point - eye_world).normalize_or_zero();
-    let mut approach = uniform_unit(rng);
-    if approach.dot(into_surface) < 0.0 {
-        approach = -approach;
-    }
-    let hint = uniform_unit(rng);
-    let rotation: Quat = rotation_from_approach(approach, hint);
-    Some(Action::new(point, rotation, uniform_unit(rng)))
+    actaim_sampler::random_action(points_world, eye_world, rng).map(|v| Action::from_vector(&v))
 }
 
 #[cfg(test)]
