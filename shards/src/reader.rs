@@ -215,6 +215,25 @@ impl ShardReader {
         }
     }
 
+    /// The complete groups of the topics `keep` accepts, in file order:
+    /// incomplete ones are dropped (a reader never returns half an
+    /// interaction), malformed ones and read errors come as errors.
+    fn complete_groups(
+        &self,
+        keep: fn(Topic) -> bool,
+    ) -> Box<dyn Iterator<Item = Result<Box<crate::group::RawGroup>>> + '_> {
+        let groups = match self.groups(keep) {
+            Ok(g) => g,
+            Err(e) => return Box::new(std::iter::once(Err(e))),
+        };
+        Box::new(groups.filter_map(move |event| match event {
+            Ok(Event::Complete(group)) => Some(Ok(group)),
+            Ok(Event::Incomplete { .. }) => None,
+            Ok(Event::Malformed { topic, reason }) => Some(Err(self.bad(topic, reason))),
+            Err(e) => Some(Err(e)),
+        }))
+    }
+
     /// Streams the interactions in file order, each with its task's
     /// observation. Incomplete interactions are skipped (see the crate
     /// docs); ground truth is not decoded.
@@ -225,19 +244,9 @@ impl ShardReader {
     pub fn interactions(&self) -> impl Iterator<Item = Result<ShardRecord>> + '_ {
         let mut tasks: HashMap<String, Arc<TaskObservation>> = HashMap::new();
         let file_name = self.file_name();
-        let groups = match self.groups(keep_all) {
-            Ok(g) => Some(g),
-            Err(e) => {
-                return Box::new(std::iter::once(Err(e))) as Box<dyn Iterator<Item = _>>;
-            }
-        };
-        Box::new(groups.into_iter().flatten().filter_map(move |event| {
-            let group = match event {
-                Ok(Event::Complete(group)) => group,
-                Ok(Event::Incomplete { .. }) => return None,
-                Ok(Event::Malformed { topic, reason }) => {
-                    return Some(Err(self.bad(topic, reason)));
-                }
+        Box::new(self.complete_groups(keep_all).filter_map(move |group| {
+            let group = match group {
+                Ok(g) => g,
                 Err(e) => return Some(Err(e)),
             };
             match &group.meta {
@@ -280,37 +289,30 @@ impl ShardReader {
     /// As [`ShardReader::interactions`].
     pub fn ground_truth(&self) -> impl Iterator<Item = Result<GroundTruthRecord>> + '_ {
         let file_name = self.file_name();
-        let groups = match self.groups(|t| t.is_meta() || t == Topic::GroundTruth) {
-            Ok(g) => Some(g),
-            Err(e) => {
-                return Box::new(std::iter::once(Err(e))) as Box<dyn Iterator<Item = _>>;
-            }
-        };
-        Box::new(groups.into_iter().flatten().filter_map(move |event| {
-            let group = match event {
-                Ok(Event::Complete(group)) => group,
-                Ok(Event::Incomplete { .. }) => return None,
-                Ok(Event::Malformed { topic, reason }) => {
-                    return Some(Err(self.bad(topic, reason)));
-                }
-                Err(e) => return Some(Err(e)),
-            };
-            let GroupMeta::Interaction(meta) = &group.meta else {
-                return None;
-            };
-            Some(
-                decode::ground_truth(&group)
-                    .map(|ground_truth| GroundTruthRecord {
-                        position: ShardPosition {
-                            shard_file_name: file_name.clone(),
-                            index_in_shard: meta.index_in_shard,
-                        },
-                        round: meta.round,
-                        label: meta.label,
-                        ground_truth,
-                    })
-                    .map_err(|(topic, reason)| self.bad(topic, reason)),
-            )
-        }))
+        Box::new(
+            self.complete_groups(|t| t.is_meta() || t == Topic::GroundTruth)
+                .filter_map(move |group| {
+                    let group = match group {
+                        Ok(g) => g,
+                        Err(e) => return Some(Err(e)),
+                    };
+                    let GroupMeta::Interaction(meta) = &group.meta else {
+                        return None;
+                    };
+                    Some(
+                        decode::ground_truth(&group)
+                            .map(|ground_truth| GroundTruthRecord {
+                                position: ShardPosition {
+                                    shard_file_name: file_name.clone(),
+                                    index_in_shard: meta.index_in_shard,
+                                },
+                                round: meta.round,
+                                label: meta.label,
+                                ground_truth,
+                            })
+                            .map_err(|(topic, reason)| self.bad(topic, reason)),
+                    )
+                }),
+        )
     }
 }
