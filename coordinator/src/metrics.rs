@@ -1,5 +1,5 @@
 //! A Prometheus text endpoint (`GET /metrics`): actions issued and
-//! completed, successes, lease re-issues, workers, and the success rate per
+//! completed, successes, lease re-issues, workers, active leases, and the success rate per
 //! task. Plain HTTP/1.1 on its own port; anything but `GET /metrics` gets 404.
 
 use std::fmt::Write as _;
@@ -49,6 +49,12 @@ pub fn render(s: &Status) -> String {
         "Registered workers.",
         "gauge",
         f64::from(s.workers),
+    );
+    counter(
+        "actaim_active_leases",
+        "Leases out now.",
+        "gauge",
+        f64::from(s.active_leases),
     );
     counter(
         "actaim_encoder_version",

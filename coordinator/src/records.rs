@@ -4,7 +4,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::TaskKey;
 
-/// Where an action stands.
+/// Where an action stands. Only `Pending` and `Done` are ever stored:
+/// leases live in memory, so after a restart an action that was leased or
+/// reported but not counted is pending again.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ActionState {
     /// Waiting for a lease.
@@ -14,7 +16,7 @@ pub enum ActionState {
         /// The lease.
         lease: u64,
     },
-    /// Its result came in; it counts once `shard` is committed.
+    /// Its result came in; it counts once its shard is committed.
     Reported {
         /// The lease it was reported under.
         lease: u64,
@@ -65,15 +67,18 @@ pub struct ActionRecord {
 /// The round number of bootstrap actions.
 pub const BOOTSTRAP_ROUND: u32 = u32::MAX;
 
+/// Visible object points and the camera eye.
+pub type Observation = (Vec<[f32; 3]>, [f32; 3]);
+
 /// One task's progress.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TaskRecord {
     /// Which task.
     pub key: TaskKey,
-    /// Visible object points and the camera eye, once a worker reported them.
-    pub observation: Option<(Vec<[f32; 3]>, [f32; 3])>,
-    /// A lease currently asked to report the observation.
-    pub observation_lease: Option<u64>,
+    /// Visible object points and the camera eye, once a worker reported
+    /// them (stored in a table of their own: they are large and written once).
+    #[serde(skip)]
+    pub observation: Option<Observation>,
     /// Bootstrap actions generated.
     pub bootstrap_generated: bool,
     /// The adaptive round whose actions exist (None: none generated yet).
@@ -88,36 +93,6 @@ pub struct TaskRecord {
     pub completed: u64,
     /// Label-1 actions counted.
     pub positives: u64,
-}
-
-/// Lease lifecycle.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub enum LeaseState {
-    /// Live until its deadline.
-    Active,
-    /// Every action counted.
-    Completed,
-    /// Deadline passed: its uncounted actions went back to pending.
-    Expired,
-}
-
-/// A lease.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LeaseRecord {
-    /// Id.
-    pub id: u64,
-    /// Holder.
-    pub worker: String,
-    /// Task index.
-    pub task: usize,
-    /// Actions.
-    pub actions: Vec<u64>,
-    /// Deadline, Unix ms.
-    pub deadline_unix_ms: i64,
-    /// Lifecycle.
-    pub state: LeaseState,
-    /// Asked for the task's observation.
-    pub needs_observation: bool,
 }
 
 /// A committed shard.
@@ -155,8 +130,13 @@ pub struct WorkerRecord {
 pub struct Counters {
     /// Next action id.
     pub next_action: u64,
-    /// Next lease id.
+    /// Next lease id (memory only between starts; see `epoch`).
     pub next_lease: u64,
+    /// Starts of the coordinator on this store. Lease ids carry it in their
+    /// high bits, so that a lease of an earlier start is never mistaken for
+    /// one of this start.
+    #[serde(default)]
+    pub epoch: u64,
     /// Next worker number.
     pub next_worker: u64,
     /// Actions handed out again after their lease expired.

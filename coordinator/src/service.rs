@@ -13,7 +13,7 @@ use tokio::net::TcpListener;
 use tokio_stream::{Stream, StreamExt};
 use tonic::{Request, Response, Status, Streaming};
 
-use crate::campaign::{Campaign, LeaseOutcome, ReportedResult};
+use crate::campaign::{Campaign, LeaseOutcome, ReportedResult, RoundInputs};
 use crate::error::Error;
 
 /// Encoder bytes per streamed chunk.
@@ -44,6 +44,27 @@ impl Shared {
         }
     }
 
+    /// Plans the rounds that may start now on a blocking thread, without
+    /// the lock (GMM refits take milliseconds), then installs them; leases
+    /// meanwhile go to other tasks.
+    pub fn plan_ready_rounds(&self) {
+        let inputs = match self.lock().rounds_to_plan() {
+            Ok(v) if !v.is_empty() => v,
+            Ok(_) => return,
+            Err(e) => {
+                tracing::warn!("planning rounds: {e}");
+                return;
+            }
+        };
+        let shared = self.clone();
+        tokio::task::spawn_blocking(move || {
+            let planned = inputs.into_iter().map(RoundInputs::plan).collect();
+            if let Err(e) = shared.lock().install_planned(planned) {
+                tracing::error!("installing planned rounds: {e}");
+            }
+        });
+    }
+
     /// Locks it (a poisoned lock is still usable: every step is atomic).
     pub fn lock(&self) -> MutexGuard<'_, Campaign> {
         self.campaign
@@ -70,27 +91,35 @@ fn task_to_pb(k: &crate::config::TaskKey) -> pb::Task {
 
 #[tonic::async_trait]
 impl Coordinator for CoordinatorService {
+    #[tracing::instrument(name = "RegisterWorker", skip_all, fields(name = %req.get_ref().name))]
     async fn register_worker(
         &self,
         req: Request<pb::RegisterWorkerRequest>,
     ) -> Result<Response<pb::RegisterWorkerResponse>, Status> {
         let r = req.into_inner();
-        let mut c = self.shared.lock();
-        let worker_id = c.register_worker(&r.name, r.threads, now_unix_ms())?;
-        let config = c.config();
-        let settings = serde_json::json!({
-            "worker": config.worker,
-            "lambda": config.lambda,
-            "campaign": config.name,
-        });
+        let (worker_id, durable, settings, max_batch) = {
+            let mut c = self.shared.lock();
+            let (worker_id, durable) =
+                c.register_worker_deferred(&r.name, r.threads, now_unix_ms())?;
+            let config = c.config();
+            let settings = serde_json::json!({
+                "worker": config.worker,
+                "lambda": config.lambda,
+                "campaign": config.name,
+            });
+            (worker_id, durable, settings, config.max_batch)
+        };
+        // The id is handed out only once its record is on disk.
+        durable.wait_async().await?;
         tracing::info!(worker = %worker_id, name = %r.name, threads = r.threads, "worker registered");
         Ok(Response::new(pb::RegisterWorkerResponse {
             worker_id,
             settings_json: settings.to_string(),
-            max_batch: config.max_batch,
+            max_batch,
         }))
     }
 
+    #[tracing::instrument(name = "LeaseBatch", skip_all, fields(worker = %req.get_ref().worker_id))]
     async fn lease_batch(
         &self,
         req: Request<pb::LeaseBatchRequest>,
@@ -122,11 +151,13 @@ impl Coordinator for CoordinatorService {
             LeaseOutcome::RetryAfterMs(ms) => Outcome::RetryAfterMs(ms),
             LeaseOutcome::Done => Outcome::Done(true),
         };
+        drop(c);
         Ok(Response::new(pb::LeaseBatchResponse {
             outcome: Some(outcome),
         }))
     }
 
+    #[tracing::instrument(name = "ExtendLease", skip_all, fields(worker = %req.get_ref().worker_id, lease = req.get_ref().lease_id))]
     async fn extend_lease(
         &self,
         req: Request<pb::ExtendLeaseRequest>,
@@ -141,6 +172,7 @@ impl Coordinator for CoordinatorService {
         }))
     }
 
+    #[tracing::instrument(name = "ReportObservation", skip_all, fields(worker = %req.get_ref().worker_id, lease = req.get_ref().lease_id))]
     async fn report_observation(
         &self,
         req: Request<pb::ReportObservationRequest>,
@@ -153,9 +185,11 @@ impl Coordinator for CoordinatorService {
             &r.eye,
             now_unix_ms(),
         )?;
+        self.shared.plan_ready_rounds();
         Ok(Response::new(pb::ReportObservationResponse {}))
     }
 
+    #[tracing::instrument(name = "ReportBatch", skip_all, fields(worker = %req.get_ref().worker_id, lease = req.get_ref().lease_id, results = req.get_ref().results.len()))]
     async fn report_batch(
         &self,
         req: Request<pb::ReportBatchRequest>,
@@ -180,24 +214,33 @@ impl Coordinator for CoordinatorService {
         Ok(Response::new(pb::ReportBatchResponse { accepted }))
     }
 
+    #[tracing::instrument(name = "CommitShard", skip_all, fields(worker = %req.get_ref().worker_id, shard = %req.get_ref().shard))]
     async fn commit_shard(
         &self,
         req: Request<pb::CommitShardRequest>,
     ) -> Result<Response<pb::CommitShardResponse>, Status> {
         let r = req.into_inner();
-        let counted = self.shared.lock().commit_shard(
+        let committed = self.shared.lock().commit_shard_deferred(
             &r.worker_id,
             &r.shard,
             r.bytes,
             r.interactions,
             &r.location,
             now_unix_ms(),
-        )?;
+        );
+        self.shared.plan_ready_rounds();
+        let (counted, durable) = committed?;
+        // Acknowledged only once on disk; the lock is free meanwhile, and
+        // commits that arrive together share one fsync.
+        if let Some(d) = durable {
+            d.wait_async().await?;
+        }
         Ok(Response::new(pb::CommitShardResponse { counted }))
     }
 
     type FetchEncoderStream = Pin<Box<dyn Stream<Item = Result<pb::EncoderChunk, Status>> + Send>>;
 
+    #[tracing::instrument(name = "FetchEncoder", skip_all, fields(version = req.get_ref().version))]
     async fn fetch_encoder(
         &self,
         req: Request<pb::FetchEncoderRequest>,
@@ -215,6 +258,7 @@ impl Coordinator for CoordinatorService {
         Ok(Response::new(Box::pin(tokio_stream::iter(chunks))))
     }
 
+    #[tracing::instrument(name = "PublishEncoder", skip_all)]
     async fn publish_encoder(
         &self,
         req: Request<Streaming<pb::EncoderChunk>>,
@@ -234,6 +278,7 @@ impl Coordinator for CoordinatorService {
         Ok(Response::new(pb::PublishEncoderResponse { version }))
     }
 
+    #[tracing::instrument(name = "ListShards", skip_all)]
     async fn list_shards(
         &self,
         _req: Request<pb::ListShardsRequest>,
@@ -255,6 +300,7 @@ impl Coordinator for CoordinatorService {
         Ok(Response::new(pb::ListShardsResponse { shards }))
     }
 
+    #[tracing::instrument(name = "CampaignStatus", skip_all)]
     async fn campaign_status(
         &self,
         _req: Request<pb::CampaignStatusRequest>,

@@ -1,45 +1,59 @@
-//! The durable store: redb tables of JSON records. The coordinator keeps its
-//! state in memory and writes every change here in the same step, in one
-//! transaction; on start it reads everything back.
+//! The durable store: redb tables of JSON records, written by one writer
+//! thread with group commit.
 //!
-//! Durability: hand-outs (leases) commit without fsync, results that count
-//! (shard commits, encoders) commit durably, and redb then persists every
-//! earlier commit too. A crash can lose only recent hand-outs: their actions
-//! are pending again after restart and a worker's late report for a lost
-//! lease is refused, so nothing counts twice.
+//! The campaign changes its in-memory state under its lock and hands the
+//! matching [`Changes`] to [`Store::submit`], which only queues them. The
+//! writer thread drains the queue, merges what it found into one redb
+//! transaction and commits it, durably (fsync) if any of them asked for it.
+//! So no fsync happens under the campaign's lock, and many shard commits
+//! that arrive together share one fsync.
+//!
+//! Order is kept: changes are written in the order they were submitted, and
+//! a durable commit persists every earlier one too. A crash can therefore
+//! lose only a suffix of the non-durable changes (hand-outs of new rounds,
+//! observations), never a durable one that was acknowledged: callers of a
+//! durable change wait on its [`Durable`] receipt before they answer.
+//!
+//! What is not stored at all: leases and reported-but-uncommitted results.
+//! After a restart every action that was not counted is pending again and
+//! late reports of the old leases are refused, so nothing counts twice.
 
+use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 
 use redb::{Database, Durability, ReadableDatabase, ReadableTable, TableDefinition};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 
-pub(crate) const META: TableDefinition<&str, &[u8]> = TableDefinition::new("meta");
-pub(crate) const TASKS: TableDefinition<u64, &[u8]> = TableDefinition::new("tasks");
-pub(crate) const ACTIONS: TableDefinition<u64, &[u8]> = TableDefinition::new("actions");
-pub(crate) const LEASES: TableDefinition<u64, &[u8]> = TableDefinition::new("leases");
-pub(crate) const SHARDS: TableDefinition<&str, &[u8]> = TableDefinition::new("shards");
-pub(crate) const WORKERS: TableDefinition<&str, &[u8]> = TableDefinition::new("workers");
-pub(crate) const ENCODERS: TableDefinition<u32, &[u8]> = TableDefinition::new("encoders");
+const META: TableDefinition<&str, &[u8]> = TableDefinition::new("meta");
+const TASKS: TableDefinition<u64, &[u8]> = TableDefinition::new("tasks");
+const OBSERVATIONS: TableDefinition<u64, &[u8]> = TableDefinition::new("observations");
+const ACTIONS: TableDefinition<u64, &[u8]> = TableDefinition::new("actions");
+const SHARDS: TableDefinition<&str, &[u8]> = TableDefinition::new("shards");
+const WORKERS: TableDefinition<&str, &[u8]> = TableDefinition::new("workers");
+const ENCODERS: TableDefinition<u32, &[u8]> = TableDefinition::new("encoders");
 
-/// One batch of writes.
+/// One batch of writes; a later write of the same key replaces an earlier.
 #[derive(Default)]
 pub struct Changes {
-    meta: Vec<(String, Vec<u8>)>,
-    tasks: Vec<(u64, Vec<u8>)>,
-    actions: Vec<(u64, Vec<u8>)>,
-    leases: Vec<(u64, Vec<u8>)>,
-    shards: Vec<(String, Vec<u8>)>,
-    workers: Vec<(String, Vec<u8>)>,
-    encoders: Vec<(u32, Vec<u8>)>,
-    /// Whether the commit must be on disk before it returns.
+    meta: BTreeMap<String, Vec<u8>>,
+    tasks: BTreeMap<u64, Vec<u8>>,
+    observations: BTreeMap<u64, Vec<u8>>,
+    actions: BTreeMap<u64, Vec<u8>>,
+    shards: BTreeMap<String, Vec<u8>>,
+    workers: BTreeMap<String, Vec<u8>>,
+    encoders: BTreeMap<u32, Vec<u8>>,
+    /// Whether the commit must be on disk before its receipt resolves.
     pub durable: bool,
 }
 
 impl Changes {
-    /// Changes that must be on disk when `apply` returns.
+    /// Changes that must be on disk before their receipt resolves.
     pub fn durable() -> Self {
         Self {
             durable: true,
@@ -47,38 +61,89 @@ impl Changes {
         }
     }
 
+    /// Whether there is nothing to write.
+    pub fn is_empty(&self) -> bool {
+        self.meta.is_empty()
+            && self.tasks.is_empty()
+            && self.observations.is_empty()
+            && self.actions.is_empty()
+            && self.shards.is_empty()
+            && self.workers.is_empty()
+            && self.encoders.is_empty()
+    }
+
     pub fn meta(&mut self, key: &str, v: &impl Serialize) -> Result<()> {
-        self.meta.push((key.into(), serde_json::to_vec(v)?));
+        self.meta.insert(key.into(), serde_json::to_vec(v)?);
         Ok(())
     }
     pub fn task(&mut self, id: usize, v: &impl Serialize) -> Result<()> {
-        self.tasks.push((id as u64, serde_json::to_vec(v)?));
+        self.tasks.insert(id as u64, serde_json::to_vec(v)?);
+        Ok(())
+    }
+    pub fn observation(&mut self, task: usize, v: &impl Serialize) -> Result<()> {
+        self.observations
+            .insert(task as u64, serde_json::to_vec(v)?);
         Ok(())
     }
     pub fn action(&mut self, id: u64, v: &impl Serialize) -> Result<()> {
-        self.actions.push((id, serde_json::to_vec(v)?));
-        Ok(())
-    }
-    pub fn lease(&mut self, id: u64, v: &impl Serialize) -> Result<()> {
-        self.leases.push((id, serde_json::to_vec(v)?));
+        self.actions.insert(id, serde_json::to_vec(v)?);
         Ok(())
     }
     pub fn shard(&mut self, key: &str, v: &impl Serialize) -> Result<()> {
-        self.shards.push((key.into(), serde_json::to_vec(v)?));
+        self.shards.insert(key.into(), serde_json::to_vec(v)?);
         Ok(())
     }
     pub fn worker(&mut self, id: &str, v: &impl Serialize) -> Result<()> {
-        self.workers.push((id.into(), serde_json::to_vec(v)?));
+        self.workers.insert(id.into(), serde_json::to_vec(v)?);
         Ok(())
     }
     pub fn encoder(&mut self, version: u32, bytes: Vec<u8>) {
-        self.encoders.push((version, bytes));
+        self.encoders.insert(version, bytes);
+    }
+
+    fn merge(&mut self, other: Changes) {
+        self.meta.extend(other.meta);
+        self.tasks.extend(other.tasks);
+        self.observations.extend(other.observations);
+        self.actions.extend(other.actions);
+        self.shards.extend(other.shards);
+        self.workers.extend(other.workers);
+        self.encoders.extend(other.encoders);
+        self.durable |= other.durable;
     }
 }
 
-/// The database.
+/// Resolves once a durable change is on disk (or its write failed).
+#[must_use = "a durable change is only safe to acknowledge after waiting on it"]
+pub struct Durable(mpsc::Receiver<std::result::Result<(), String>>);
+
+impl Durable {
+    /// Blocks until the change is on disk.
+    pub fn wait(self) -> Result<()> {
+        match self.0.recv() {
+            Ok(r) => r.map_err(Error::Store),
+            Err(_) => Err(Error::Store("the store's writer stopped".into())),
+        }
+    }
+
+    /// Waits without blocking an async runtime's thread.
+    pub async fn wait_async(self) -> Result<()> {
+        tokio::task::spawn_blocking(move || self.wait())
+            .await
+            .map_err(|e| Error::Store(format!("waiting for the store: {e}")))?
+    }
+}
+
+type Reply = mpsc::Sender<std::result::Result<(), String>>;
+
+/// The database and its writer thread.
 pub struct Store {
-    db: Database,
+    db: Arc<Database>,
+    queue: Option<mpsc::Sender<(Changes, Option<Reply>)>>,
+    writer: Option<JoinHandle<()>>,
+    /// Set once a write failed: memory is then ahead of disk, so every
+    /// later change is refused until the coordinator restarts.
+    failed: Arc<Mutex<Option<String>>>,
 }
 
 /// Everything read back at start.
@@ -86,71 +151,85 @@ pub struct Store {
 pub struct Loaded {
     pub meta: Vec<(String, Vec<u8>)>,
     pub tasks: Vec<(u64, Vec<u8>)>,
+    pub observations: Vec<(u64, Vec<u8>)>,
     pub actions: Vec<(u64, Vec<u8>)>,
-    pub leases: Vec<(u64, Vec<u8>)>,
     pub shards: Vec<(String, Vec<u8>)>,
     pub workers: Vec<(String, Vec<u8>)>,
     pub encoder_versions: Vec<u32>,
 }
 
 impl Store {
-    /// Opens (or creates) the database at `path`.
+    /// Opens (or creates) the database at `path` and starts its writer.
     pub fn open(path: &Path) -> Result<Self> {
         let db = Database::create(path)?;
         let txn = db.begin_write()?;
         {
             txn.open_table(META)?;
             txn.open_table(TASKS)?;
+            txn.open_table(OBSERVATIONS)?;
             txn.open_table(ACTIONS)?;
-            txn.open_table(LEASES)?;
             txn.open_table(SHARDS)?;
             txn.open_table(WORKERS)?;
             txn.open_table(ENCODERS)?;
         }
         txn.commit()?;
-        Ok(Self { db })
+        let db = Arc::new(db);
+        let failed = Arc::new(Mutex::new(None));
+        let (tx, rx) = mpsc::channel();
+        let writer = {
+            let db = Arc::clone(&db);
+            let failed = Arc::clone(&failed);
+            std::thread::Builder::new()
+                .name("store-writer".into())
+                .spawn(move || write_loop(&db, &rx, &failed))
+                .map_err(|e| Error::Store(format!("starting the writer: {e}")))?
+        };
+        Ok(Self {
+            db,
+            queue: Some(tx),
+            writer: Some(writer),
+            failed,
+        })
     }
 
-    /// Writes a batch of changes in one transaction.
-    pub fn apply(&self, c: Changes) -> Result<()> {
-        let mut txn = self.db.begin_write()?;
-        txn.set_durability(if c.durable {
-            Durability::Immediate
-        } else {
-            Durability::None
-        })?;
-        {
-            let mut t = txn.open_table(META)?;
-            for (k, v) in &c.meta {
-                t.insert(k.as_str(), v.as_slice())?;
-            }
-            let mut t = txn.open_table(TASKS)?;
-            for (k, v) in &c.tasks {
-                t.insert(*k, v.as_slice())?;
-            }
-            let mut t = txn.open_table(ACTIONS)?;
-            for (k, v) in &c.actions {
-                t.insert(*k, v.as_slice())?;
-            }
-            let mut t = txn.open_table(LEASES)?;
-            for (k, v) in &c.leases {
-                t.insert(*k, v.as_slice())?;
-            }
-            let mut t = txn.open_table(SHARDS)?;
-            for (k, v) in &c.shards {
-                t.insert(k.as_str(), v.as_slice())?;
-            }
-            let mut t = txn.open_table(WORKERS)?;
-            for (k, v) in &c.workers {
-                t.insert(k.as_str(), v.as_slice())?;
-            }
-            let mut t = txn.open_table(ENCODERS)?;
-            for (k, v) in &c.encoders {
-                t.insert(*k, v.as_slice())?;
-            }
+    /// An error if an earlier write failed.
+    pub fn check(&self) -> Result<()> {
+        match &*self.failed.lock().unwrap_or_else(|e| e.into_inner()) {
+            Some(m) => Err(Error::Store(format!(
+                "an earlier write failed ({m}); restart the coordinator"
+            ))),
+            None => Ok(()),
         }
-        txn.commit()?;
-        Ok(())
+    }
+
+    /// Queues `c`; durable changes come with a receipt to wait on.
+    pub fn submit(&self, c: Changes) -> Result<Option<Durable>> {
+        self.check()?;
+        if c.is_empty() && !c.durable {
+            return Ok(None);
+        }
+        let queue = self
+            .queue
+            .as_ref()
+            .ok_or_else(|| Error::Store("the store is closed".into()))?;
+        let (reply, receipt) = if c.durable {
+            let (tx, rx) = mpsc::channel();
+            (Some(tx), Some(Durable(rx)))
+        } else {
+            (None, None)
+        };
+        queue
+            .send((c, reply))
+            .map_err(|_| Error::Store("the store's writer stopped".into()))?;
+        Ok(receipt)
+    }
+
+    /// Queues `c` and, if durable, waits until it is on disk.
+    pub fn apply(&self, c: Changes) -> Result<()> {
+        match self.submit(c)? {
+            Some(d) => d.wait(),
+            None => Ok(()),
+        }
     }
 
     /// Reads every record.
@@ -161,26 +240,21 @@ impl Store {
             let (k, v) = row?;
             out.meta.push((k.value().to_string(), v.value().to_vec()));
         }
-        for row in txn.open_table(TASKS)?.iter()? {
-            let (k, v) = row?;
-            out.tasks.push((k.value(), v.value().to_vec()));
+        for (table, into) in [
+            (TASKS, &mut out.tasks),
+            (OBSERVATIONS, &mut out.observations),
+            (ACTIONS, &mut out.actions),
+        ] {
+            for row in txn.open_table(table)?.iter()? {
+                let (k, v) = row?;
+                into.push((k.value(), v.value().to_vec()));
+            }
         }
-        for row in txn.open_table(ACTIONS)?.iter()? {
-            let (k, v) = row?;
-            out.actions.push((k.value(), v.value().to_vec()));
-        }
-        for row in txn.open_table(LEASES)?.iter()? {
-            let (k, v) = row?;
-            out.leases.push((k.value(), v.value().to_vec()));
-        }
-        for row in txn.open_table(SHARDS)?.iter()? {
-            let (k, v) = row?;
-            out.shards.push((k.value().to_string(), v.value().to_vec()));
-        }
-        for row in txn.open_table(WORKERS)?.iter()? {
-            let (k, v) = row?;
-            out.workers
-                .push((k.value().to_string(), v.value().to_vec()));
+        for (table, into) in [(SHARDS, &mut out.shards), (WORKERS, &mut out.workers)] {
+            for row in txn.open_table(table)?.iter()? {
+                let (k, v) = row?;
+                into.push((k.value().to_string(), v.value().to_vec()));
+            }
         }
         for row in txn.open_table(ENCODERS)?.iter()? {
             let (k, _) = row?;
@@ -195,6 +269,77 @@ impl Store {
         let t = txn.open_table(ENCODERS)?;
         Ok(t.get(version)?.map(|v| v.value().to_vec()))
     }
+}
+
+impl Drop for Store {
+    /// Writes what is still queued, then closes the database.
+    fn drop(&mut self) {
+        self.queue.take();
+        if let Some(w) = self.writer.take() {
+            let _ = w.join();
+        }
+    }
+}
+
+fn write_loop(
+    db: &Database,
+    rx: &mpsc::Receiver<(Changes, Option<Reply>)>,
+    failed: &Mutex<Option<String>>,
+) {
+    while let Ok(first) = rx.recv() {
+        // Group commit: everything queued meanwhile goes into this one.
+        let mut merged = Changes::default();
+        let mut replies = Vec::new();
+        for (c, reply) in std::iter::once(first).chain(rx.try_iter()) {
+            merged.merge(c);
+            replies.extend(reply);
+        }
+        let result = write(db, merged).map_err(|e| e.to_string());
+        if let Err(m) = &result {
+            tracing::error!("store write failed: {m}");
+            *failed.lock().unwrap_or_else(|e| e.into_inner()) = Some(m.clone());
+        }
+        for r in replies {
+            let _ = r.send(result.clone());
+        }
+    }
+}
+
+fn write(db: &Database, c: Changes) -> Result<()> {
+    let mut txn = db.begin_write()?;
+    txn.set_durability(if c.durable {
+        Durability::Immediate
+    } else {
+        Durability::None
+    })?;
+    {
+        let mut t = txn.open_table(META)?;
+        for (k, v) in &c.meta {
+            t.insert(k.as_str(), v.as_slice())?;
+        }
+        for (table, rows) in [
+            (TASKS, &c.tasks),
+            (OBSERVATIONS, &c.observations),
+            (ACTIONS, &c.actions),
+        ] {
+            let mut t = txn.open_table(table)?;
+            for (k, v) in rows {
+                t.insert(*k, v.as_slice())?;
+            }
+        }
+        for (table, rows) in [(SHARDS, &c.shards), (WORKERS, &c.workers)] {
+            let mut t = txn.open_table(table)?;
+            for (k, v) in rows {
+                t.insert(k.as_str(), v.as_slice())?;
+            }
+        }
+        let mut t = txn.open_table(ENCODERS)?;
+        for (k, v) in &c.encoders {
+            t.insert(*k, v.as_slice())?;
+        }
+    }
+    txn.commit()?;
+    Ok(())
 }
 
 /// Decodes a JSON record.

@@ -209,3 +209,82 @@ fn bad_requests_say_what_is_wrong() {
         Err(Error::FailedPrecondition(_))
     ));
 }
+
+#[test]
+fn a_restart_forgets_leases_so_their_uncommitted_results_are_redone_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = tiny();
+    config.bootstrap_actions_per_task = 0;
+    let (w, old, before) = {
+        let mut c = Campaign::open(config.clone(), dir.path()).unwrap();
+        c.publish_encoder(vec![0]).unwrap();
+        let w = c.register_worker("w", 1, 0).unwrap();
+        let obs = lease(&mut c, &w, 0);
+        c.report_observation(&w, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+            .unwrap();
+        let l = lease(&mut c, &w, 2);
+        // Reported but not committed when the coordinator goes down.
+        c.report(&w, l.lease_id, &results(&l, "s0", true), 3)
+            .unwrap();
+        (w, l, c.status())
+    };
+    assert_eq!(before.actions_completed, 0);
+    let mut c = Campaign::open(config, dir.path()).unwrap();
+    // The old lease is unknown now; its shard is refused.
+    let e = c
+        .report(&w, old.lease_id, &results(&old, "s0", true), 4)
+        .unwrap_err();
+    assert!(
+        matches!(e, Error::NotFound(ref m) if m.contains("restart")),
+        "{e}"
+    );
+    assert!(matches!(
+        c.commit_shard(&w, "s0", 1, 4, "s0", 5),
+        Err(Error::FailedPrecondition(_))
+    ));
+    // Its actions are handed out again, under a lease id never seen before.
+    let again = lease(&mut c, &w, 6);
+    assert_ne!(again.lease_id, old.lease_id);
+    assert_eq!(
+        again.actions.iter().map(|a| a.0).collect::<Vec<_>>(),
+        old.actions.iter().map(|a| a.0).collect::<Vec<_>>()
+    );
+    c.report(&w, again.lease_id, &results(&again, "s1", true), 7)
+        .unwrap();
+    assert_eq!(c.commit_shard(&w, "s1", 1, 4, "s1", 8).unwrap(), 4);
+    assert_eq!(c.status().actions_completed, 4);
+    // A committed shard and its counts survive the next restart together.
+    drop(c);
+    let c = Campaign::open(tiny_without_bootstrap(), dir.path()).unwrap();
+    assert_eq!(c.status().actions_completed, 4);
+    assert_eq!(c.shards().len(), 1);
+}
+
+#[test]
+fn a_refused_shard_ends_its_lease_and_frees_its_actions_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = Campaign::open(tiny_without_bootstrap(), dir.path()).unwrap();
+    c.publish_encoder(vec![0]).unwrap();
+    let w = c.register_worker("w", 1, 0).unwrap();
+    let obs = lease(&mut c, &w, 0);
+    c.report_observation(&w, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+        .unwrap();
+    let l = lease(&mut c, &w, 2);
+    c.report(&w, l.lease_id, &results(&l, "s0", true), 3)
+        .unwrap();
+    // The file claims more interactions than were reported into it.
+    let e = c.commit_shard(&w, "s0", 1, 9, "s0", 4).unwrap_err();
+    assert!(e.to_string().contains("delete it"), "{e}");
+    let again = lease(&mut c, &w, 5);
+    assert_eq!(again.actions.len(), l.actions.len());
+    assert!(
+        c.report(&w, l.lease_id, &results(&l, "s0", true), 6)
+            .is_err()
+    );
+}
+
+fn tiny_without_bootstrap() -> CampaignConfig {
+    let mut config = tiny();
+    config.bootstrap_actions_per_task = 0;
+    config
+}

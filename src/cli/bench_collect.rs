@@ -44,8 +44,9 @@ fn bench_campaign(tasks: usize) -> anyhow::Result<CampaignConfig> {
     let keep: Vec<actaim_objects::Category> = keys.iter().map(|k| k.category).collect();
     let mut cats = keep;
     cats.dedup();
-    c.tasks.categories = cats.into_iter().take(tasks.div_ceil(3).max(1)).collect();
-    c.tasks.instances = vec![0];
+    // Two instances x three states per category.
+    c.tasks.categories = cats.into_iter().take(tasks.div_ceil(6).max(1)).collect();
+    c.tasks.instances = vec![0, 1];
     Ok(c)
 }
 
@@ -61,7 +62,7 @@ fn end_to_end(
     dir: &Path,
     workers: usize,
 ) -> anyhow::Result<(u64, f64)> {
-    let config = bench_campaign(12)?;
+    let config = bench_campaign(36)?;
     let shared = Shared::new(Campaign::open(config, &dir.join("coordinator"))?);
     shared.lock().publish_encoder(random_encoder_bytes()?)?;
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
@@ -108,9 +109,15 @@ fn end_to_end(
     Ok((done, seconds))
 }
 
-/// 64 simulated workers lease, report fake results and commit as fast as
-/// they can; returns lease latencies in ms.
-fn lease_latencies(rt: &tokio::runtime::Runtime, dir: &Path) -> anyhow::Result<Vec<f64>> {
+/// 64 simulated workers run the worker's protocol (lease, report fake
+/// results, commit) without simulating: each spends the time one worker core
+/// would take on its batch (`per_core_rate` interactions/s, measured in the
+/// same run) between lease and report. Returns lease latencies in ms.
+fn lease_latencies(
+    rt: &tokio::runtime::Runtime,
+    dir: &Path,
+    per_core_rate: f64,
+) -> anyhow::Result<Vec<f64>> {
     let mut config = CampaignConfig::embedded_default()?;
     config.name = "bench-leases".into();
     let shared = Shared::new(Campaign::open(config, dir)?);
@@ -135,8 +142,14 @@ fn lease_latencies(rt: &tokio::runtime::Runtime, dir: &Path) -> anyhow::Result<V
                     .await?
                     .into_inner()
                     .worker_id;
+                // Workers come up over one batch time and their batches vary
+                // (+-30 %), as real ones do; in lockstep all 64 would ask
+                // in the same millisecond, every batch.
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(w);
+                let batch_s = 16.0 / per_core_rate;
+                tokio::time::sleep(Duration::from_secs_f64(rng.random_range(0.0..batch_s))).await;
                 let mut times = Vec::new();
-                for i in 0..20 {
+                for i in 0..40 {
                     let t0 = Instant::now();
                     let r = c
                         .lease_batch(pb::LeaseBatchRequest {
@@ -163,6 +176,8 @@ fn lease_latencies(rt: &tokio::runtime::Runtime, dir: &Path) -> anyhow::Result<V
                         .await?;
                         continue;
                     }
+                    let busy = l.actions.len() as f64 / per_core_rate * rng.random_range(0.7..1.3);
+                    tokio::time::sleep(Duration::from_secs_f64(busy)).await;
                     let shard = format!("{id}-{i}.mcap");
                     let results = l
                         .actions
@@ -246,7 +261,7 @@ pub fn run() -> anyhow::Result<CollectBench> {
     let (n2, s2) = end_to_end(&rt, &dir.path().join("two"), 2)?;
     let rate1 = n1 as f64 / s1;
     let rate2 = n2 as f64 / s2;
-    let mut lat = lease_latencies(&rt, &dir.path().join("leases"))?;
+    let mut lat = lease_latencies(&rt, &dir.path().join("leases"), rate1)?;
     lat.sort_by(f64::total_cmp);
     Ok(CollectBench {
         interactions_per_s_per_core: rate1,

@@ -63,6 +63,12 @@ pub struct WorkerSummary {
     pub shards: u64,
     /// Batches dropped because their lease went stale.
     pub dropped_batches: u64,
+    /// Seconds spent preparing tasks (model, observation, TSDF).
+    pub setup_s: f64,
+    /// Seconds spent waiting for work (no task had any).
+    pub idle_s: f64,
+    /// Seconds spent on batches (simulate, render, label, write, commit).
+    pub batch_s: f64,
 }
 
 /// Runs the worker until the campaign is done or `stop` is set.
@@ -111,7 +117,9 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         let lease = match resp.outcome {
             Some(pb::lease_batch_response::Outcome::Lease(l)) => l,
             Some(pb::lease_batch_response::Outcome::RetryAfterMs(ms)) => {
-                tokio::time::sleep(Duration::from_millis(u64::from(ms.clamp(10, 5000)))).await;
+                let wait = Duration::from_millis(u64::from(ms.clamp(10, 5000)));
+                tokio::time::sleep(wait).await;
+                summary.idle_s += wait.as_secs_f64();
                 continue;
             }
             Some(pb::lease_batch_response::Outcome::Done(_)) => break,
@@ -122,10 +130,12 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             .clone()
             .ok_or_else(|| Error::Protocol("lease without task".into()))?;
         if !tasks.contains_key(&task.task_id) {
+            let t0 = std::time::Instant::now();
             let t = task.clone();
             let s = settings.clone();
             let ctx = run_blocking(&pool, move || TaskContext::new(&t, &s)).await?;
             tasks.insert(task.task_id.clone(), ctx);
+            summary.setup_s += t0.elapsed().as_secs_f64();
         }
         if lease.needs_observation {
             let (points, eye) = tasks
@@ -158,7 +168,8 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         } else {
             None
         };
-        match work_on(
+        let t0 = std::time::Instant::now();
+        let outcome = work_on(
             &mut client,
             &options,
             &worker_id,
@@ -168,8 +179,9 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             &settings,
             &pool,
         )
-        .await
-        {
+        .await;
+        summary.batch_s += t0.elapsed().as_secs_f64();
+        match outcome {
             Ok((counted, shards)) => {
                 summary.counted += counted;
                 summary.shards += shards;
@@ -186,7 +198,15 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             Err(e) => return Err(e),
         }
     }
-    tracing::info!(worker = %worker_id, counted = summary.counted, shards = summary.shards, "worker done");
+    tracing::info!(
+        worker = %worker_id,
+        counted = summary.counted,
+        shards = summary.shards,
+        setup_s = summary.setup_s,
+        idle_s = summary.idle_s,
+        batch_s = summary.batch_s,
+        "worker done"
+    );
     Ok(summary)
 }
 

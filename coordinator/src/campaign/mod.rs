@@ -1,0 +1,441 @@
+//! The campaign's state machine: tasks and their adaptive rounds, leases
+//! with deadlines, results counted exactly once, committed shards, encoders.
+//!
+//! Every method is one atomic step on the in-memory state; the part of the
+//! change that must survive a restart is queued to the [`Store`] in the same
+//! step. Steps are O(1) or O(batch) thanks to the indexes in [`TaskRuntime`]
+//! and [`Leases`]: no step scans every action.
+//!
+//! - [`rounds`]: what work exists (bootstrap, adaptive rounds, GMM refits).
+//! - [`leases`]: handing it out, deadlines, expiry.
+//! - [`results`]: observations, reports, shard commits (the counting).
+
+mod leases;
+mod results;
+mod rounds;
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::Path;
+
+use actaim_sampler::Gmm;
+use serde::Serialize;
+
+pub use self::leases::GrantedLease;
+use self::leases::Leases;
+pub use self::rounds::{PlannedRound, RoundInputs};
+use crate::config::{CampaignConfig, TaskKey};
+use crate::error::{Error, Result};
+use crate::records::{
+    ActionRecord, ActionState, BOOTSTRAP_ROUND, Counters, Observation, ShardRecord, TaskRecord,
+    WorkerRecord,
+};
+use crate::store::{Changes, Durable, Store, decode};
+
+/// Most visible points a task's observation may carry.
+pub const MAX_OBSERVATION_POINTS: usize = 200_000;
+
+/// What a lease request gets.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LeaseOutcome {
+    /// Work.
+    Lease(GrantedLease),
+    /// Nothing now; ask again after this many ms.
+    RetryAfterMs(u32),
+    /// The campaign is finished.
+    Done,
+}
+
+/// A worker's result for one action, as reported.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportedResult {
+    /// The action.
+    pub action_id: u64,
+    /// Label.
+    pub label: bool,
+    /// Embedding change.
+    pub embedding_change: f32,
+    /// Labeled (false in bootstrap).
+    pub labeled: bool,
+    /// Shard file name.
+    pub shard: String,
+    /// Index in it.
+    pub index_in_shard: u64,
+}
+
+/// Campaign progress.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Status {
+    /// `bootstrap`, `waiting_for_encoder`, `adaptive` or `done`.
+    pub phase: String,
+    /// Actions the finished campaign will have counted.
+    pub actions_total: u64,
+    /// Hand-outs, re-issues included.
+    pub actions_issued: u64,
+    /// Counted.
+    pub actions_completed: u64,
+    /// Counted with label 1.
+    pub successes: u64,
+    /// Latest encoder.
+    pub encoder_version: u32,
+    /// Registered workers.
+    pub workers: u32,
+    /// Actions re-issued after their lease expired.
+    pub lease_reissues: u64,
+    /// Leases out now.
+    pub active_leases: u32,
+    /// Per task: (id, round, completed, positives).
+    pub tasks: Vec<(String, u32, u64, u64)>,
+}
+
+/// Per-task indexes, rebuilt from the actions at start (never stored).
+#[derive(Clone, Debug, Default)]
+struct TaskRuntime {
+    /// Pending action ids, in generation order.
+    pending: BTreeSet<u64>,
+    /// Per round, the actions not counted yet.
+    open_by_round: BTreeMap<u32, u32>,
+    /// The lease currently asked to report the observation.
+    observation_lease: Option<u64>,
+    /// Its next round is being planned off the lock.
+    planning: bool,
+}
+
+impl TaskRuntime {
+    fn open_in(&self, round: u32) -> u32 {
+        self.open_by_round.get(&round).copied().unwrap_or(0)
+    }
+
+    fn any_open(&self) -> bool {
+        self.open_by_round.values().any(|&n| n > 0)
+    }
+}
+
+/// The coordinator's state.
+pub struct Campaign {
+    config: CampaignConfig,
+    tasks: Vec<TaskRecord>,
+    runtime: Vec<TaskRuntime>,
+    actions: BTreeMap<u64, ActionRecord>,
+    leases: Leases,
+    /// Reported, not yet counted results by (worker, shard): what a shard
+    /// commit counts.
+    reported: HashMap<(String, String), Vec<u64>>,
+    shards: BTreeMap<String, ShardRecord>,
+    workers: BTreeMap<String, WorkerRecord>,
+    counters: Counters,
+    store: Store,
+    /// Where the next task search starts, so that workers spread over tasks.
+    cursor: usize,
+    /// Each worker's task of its last lease.
+    last_task: HashMap<String, usize>,
+    /// Tasks whose round was just fully counted or whose observation just
+    /// came in: candidates for [`Campaign::rounds_to_plan`].
+    round_may_start: BTreeSet<usize>,
+}
+
+fn stable_task_hash(id: &str) -> u64 {
+    // FNV-1a: stable across runs and machines (seeds derive from it).
+    id.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+fn decode_all<K: Clone + Ord, V: serde::de::DeserializeOwned>(
+    rows: &[(K, Vec<u8>)],
+) -> Result<BTreeMap<K, V>> {
+    rows.iter()
+        .map(|(k, v)| Ok((k.clone(), decode(v)?)))
+        .collect()
+}
+
+impl Campaign {
+    /// Opens the campaign stored in `data_dir` (creating it from `config`
+    /// on first start). A restarted coordinator resumes from the store; its
+    /// campaign must be the one it was started with.
+    pub fn open(mut config: CampaignConfig, data_dir: &Path) -> Result<Self> {
+        config.validate()?;
+        config.sampler.seed = config.seed;
+        std::fs::create_dir_all(data_dir)
+            .map_err(|e| Error::Store(format!("{}: {e}", data_dir.display())))?;
+        let store = Store::open(&data_dir.join("coordinator.redb"))?;
+        let loaded = store.load()?;
+        let meta: BTreeMap<String, Vec<u8>> = loaded.meta.iter().cloned().collect();
+        let mut campaign = match meta.get("config") {
+            None => Self::create(config, store)?,
+            Some(bytes) => {
+                let stored: CampaignConfig = decode(bytes)?;
+                if stored != config {
+                    return Err(Error::Config(format!(
+                        "{} holds another campaign ('{}'); use a new data folder or the same campaign file",
+                        data_dir.display(),
+                        stored.name
+                    )));
+                }
+                let counters: Counters = meta
+                    .get("counters")
+                    .map(|v| decode(v))
+                    .transpose()?
+                    .unwrap_or_default();
+                let mut tasks: Vec<TaskRecord> = decode_all(&loaded.tasks)?.into_values().collect();
+                let observations: BTreeMap<u64, Observation> = decode_all(&loaded.observations)?;
+                for (i, t) in tasks.iter_mut().enumerate() {
+                    t.observation = observations.get(&(i as u64)).cloned();
+                }
+                let mut actions: BTreeMap<u64, ActionRecord> = decode_all(&loaded.actions)?;
+                for a in actions.values_mut() {
+                    if !matches!(a.state, ActionState::Done { .. }) {
+                        a.state = ActionState::Pending;
+                    }
+                }
+                let c = Self {
+                    runtime: Vec::new(),
+                    tasks,
+                    actions,
+                    leases: Leases::default(),
+                    reported: HashMap::new(),
+                    shards: decode_all(&loaded.shards)?,
+                    workers: decode_all(&loaded.workers)?,
+                    counters,
+                    store,
+                    cursor: 0,
+                    last_task: HashMap::new(),
+                    round_may_start: BTreeSet::new(),
+                    config,
+                };
+                tracing::info!(
+                    tasks = c.tasks.len(),
+                    actions = c.actions.len(),
+                    shards = c.shards.len(),
+                    "resumed the campaign from the store"
+                );
+                c
+            }
+        };
+        campaign.rebuild_runtime()?;
+        // A new epoch for lease ids, on disk before any lease of it exists.
+        campaign.counters.epoch += 1;
+        campaign.counters.next_lease = campaign.counters.epoch << 32;
+        let mut c = Changes::durable();
+        c.meta("counters", &campaign.counters)?;
+        campaign.store.apply(c)?;
+        Ok(campaign)
+    }
+
+    fn create(config: CampaignConfig, store: Store) -> Result<Self> {
+        let tasks: Vec<TaskRecord> = config
+            .task_keys()?
+            .into_iter()
+            .map(|key| TaskRecord {
+                key,
+                observation: None,
+                bootstrap_generated: false,
+                round: None,
+                actions: Vec::new(),
+                successes: Vec::new(),
+                gmm: None,
+                completed: 0,
+                positives: 0,
+            })
+            .collect();
+        let mut changes = Changes::durable();
+        changes.meta("config", &config)?;
+        for (i, t) in tasks.iter().enumerate() {
+            changes.task(i, t)?;
+        }
+        store.apply(changes)?;
+        tracing::info!(tasks = tasks.len(), "new campaign");
+        Ok(Self {
+            config,
+            tasks,
+            runtime: Vec::new(),
+            actions: BTreeMap::new(),
+            leases: Leases::default(),
+            reported: HashMap::new(),
+            shards: BTreeMap::new(),
+            workers: BTreeMap::new(),
+            counters: Counters::default(),
+            store,
+            cursor: 0,
+            last_task: HashMap::new(),
+            round_may_start: BTreeSet::new(),
+        })
+    }
+
+    fn rebuild_runtime(&mut self) -> Result<()> {
+        self.runtime = vec![TaskRuntime::default(); self.tasks.len()];
+        for a in self.actions.values() {
+            let rt = self.runtime.get_mut(a.task).ok_or_else(|| {
+                Error::Store(format!("action {} names unknown task {}", a.id, a.task))
+            })?;
+            if !matches!(a.state, ActionState::Done { .. }) {
+                rt.pending.insert(a.id);
+                *rt.open_by_round.entry(a.round).or_insert(0) += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// The campaign's configuration.
+    pub fn config(&self) -> &CampaignConfig {
+        &self.config
+    }
+
+    /// Registers a worker; returns its id once its record is on disk.
+    pub fn register_worker(&mut self, name: &str, threads: u32, now_ms: i64) -> Result<String> {
+        let (id, durable) = self.register_worker_deferred(name, threads, now_ms)?;
+        durable.wait()?;
+        Ok(id)
+    }
+
+    /// Registers a worker; the id may be handed out once `Durable` resolves
+    /// (wait on it outside the campaign's lock).
+    pub fn register_worker_deferred(
+        &mut self,
+        name: &str,
+        threads: u32,
+        now_ms: i64,
+    ) -> Result<(String, Durable)> {
+        if name.len() > 200 {
+            return Err(Error::InvalidArgument(
+                "worker name longer than 200 bytes".into(),
+            ));
+        }
+        self.counters.next_worker += 1;
+        let id = format!("w{}", self.counters.next_worker);
+        let record = WorkerRecord {
+            id: id.clone(),
+            name: name.to_string(),
+            threads,
+            last_seen_unix_ms: now_ms,
+        };
+        // Durable: a worker must still be known after a restart.
+        let mut c = Changes::durable();
+        c.worker(&id, &record)?;
+        c.meta("counters", &self.counters)?;
+        let durable = self.submit_durable(c)?;
+        self.workers.insert(id.clone(), record);
+        Ok((id, durable))
+    }
+
+    fn submit_durable(&self, c: Changes) -> Result<Durable> {
+        self.store
+            .submit(c)?
+            .ok_or_else(|| Error::Store("a durable change got no receipt".into()))
+    }
+
+    fn check_worker(&self, worker: &str) -> Result<()> {
+        if self.workers.contains_key(worker) {
+            Ok(())
+        } else {
+            Err(Error::NotFound(format!(
+                "unknown worker '{worker}': register first"
+            )))
+        }
+    }
+
+    fn phase_bootstrap(&self) -> bool {
+        self.counters.encoder_version == 0
+    }
+
+    fn task_finished(&self, task: usize) -> bool {
+        self.tasks[task].round == Some(self.config.rounds - 1) && !self.runtime[task].any_open()
+    }
+
+    /// Stores a new encoder; returns its version once it is on disk. It
+    /// waits under the lock on purpose (publishing is rare): no lease may
+    /// name a version that a worker cannot fetch yet.
+    pub fn publish_encoder(&mut self, bytes: Vec<u8>) -> Result<u32> {
+        if bytes.is_empty() {
+            return Err(Error::InvalidArgument("empty encoder".into()));
+        }
+        let v = self.counters.encoder_version + 1;
+        let mut counters = self.counters.clone();
+        counters.encoder_version = v;
+        let mut c = Changes::durable();
+        c.encoder(v, bytes);
+        c.meta("counters", &counters)?;
+        self.store.apply(c)?;
+        self.counters = counters;
+        tracing::info!(version = v, "encoder published");
+        Ok(v)
+    }
+
+    /// The encoder of `version` (0: latest).
+    pub fn encoder(&self, version: u32) -> Result<(u32, Vec<u8>)> {
+        let v = if version == 0 {
+            self.counters.encoder_version
+        } else {
+            version
+        };
+        if v == 0 {
+            return Err(Error::NotFound("no encoder has been published yet".into()));
+        }
+        self.store
+            .encoder(v)?
+            .map(|b| (v, b))
+            .ok_or_else(|| Error::NotFound(format!("unknown encoder version {version}")))
+    }
+
+    /// Committed shards, by name.
+    pub fn shards(&self) -> Vec<ShardRecord> {
+        self.shards.values().cloned().collect()
+    }
+
+    /// The label threshold of a task.
+    pub fn lambda_for(&self, task: &TaskKey) -> f32 {
+        self.config.lambda_for(task.dof)
+    }
+
+    /// Progress.
+    pub fn status(&self) -> Status {
+        let bootstrap = u64::from(self.config.bootstrap_actions_per_task);
+        let per_task = bootstrap
+            + u64::from(self.config.rounds) * self.config.sampler.actions_per_round as u64;
+        let finished =
+            !self.phase_bootstrap() && (0..self.tasks.len()).all(|t| self.task_finished(t));
+        let bootstrap_done = self.config.bootstrap_actions_per_task == 0
+            || self
+                .tasks
+                .iter()
+                .zip(&self.runtime)
+                .all(|(t, rt)| t.bootstrap_generated && rt.open_in(BOOTSTRAP_ROUND) == 0);
+        let phase = if finished {
+            "done"
+        } else if !self.phase_bootstrap() {
+            "adaptive"
+        } else if bootstrap_done {
+            "waiting_for_encoder"
+        } else {
+            "bootstrap"
+        };
+        Status {
+            phase: phase.into(),
+            actions_total: per_task * self.tasks.len() as u64,
+            actions_issued: self.counters.actions_issued,
+            actions_completed: self.tasks.iter().map(|t| t.completed).sum(),
+            successes: self.tasks.iter().map(|t| t.positives).sum(),
+            encoder_version: self.counters.encoder_version,
+            workers: self.workers.len() as u32,
+            lease_reissues: self.counters.lease_reissues,
+            active_leases: self.leases.active_count() as u32,
+            tasks: self
+                .tasks
+                .iter()
+                .map(|t| (t.key.id(), t.round.unwrap_or(0), t.completed, t.positives))
+                .collect(),
+        }
+    }
+
+    /// The fitted GMM of task `index`, if any (for inspection).
+    pub fn gmm_of(&self, index: usize) -> Option<Gmm> {
+        self.tasks
+            .get(index)?
+            .gmm
+            .as_ref()
+            .and_then(|v| serde_json::from_value(v.clone()).ok())
+    }
+}
+
+fn shard_key(worker: &str, shard: &str) -> String {
+    format!("{worker}/{shard}")
+}
