@@ -1,0 +1,4 @@
+//! Lets the `actaim` binary and this package's tests find libtorch.
+fn main() {
+    actaim_torch_rpath::emit(std::path::Path::new(env!("CARGO_MANIFEST_DIR")));
+}

@@ -1,0 +1,450 @@
+//! The dataset over committed shards: streaming reads in a seeded shard
+//! order, decoding on worker threads, a shuffle buffer, and batches of
+//! (task observation, depth after, action, label) with a task-level
+//! train/validation split.
+//!
+//! Deterministic: shards are decoded in parallel but handed on in a fixed
+//! order, and the shuffle buffer draws from a seeded rng, so the same seed
+//! gives the same batches on any number of threads.
+//!
+//! Only the self-supervised fields are read: ground truth lives on its own
+//! channel and the reader used here never decodes it.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, sync_channel};
+
+use actaim_encoder::{InputSpec, preprocess};
+use actaim_shards::{ShardReader, TaskObservation, committed_shards};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+
+/// One task's observation, prepared once and shared by its samples.
+#[derive(Debug)]
+pub struct TaskData {
+    /// `category_instance/sN/vM`.
+    pub task_id: String,
+    /// The TSDF, `resolution^3` values in `[-1, 1]`, x-major as the camera
+    /// crate stores it.
+    pub tsdf: Vec<f32>,
+    /// Voxels per side.
+    pub resolution: usize,
+    /// The grid's minimum corner (world, m).
+    pub tsdf_origin: [f32; 3],
+    /// Voxel side (m).
+    pub voxel_m: f32,
+    /// The object's visible points (world, m): candidate contact points.
+    pub cloud: Vec<[f32; 3]>,
+    /// The depth image before, normalised for the encoder (`H*W`).
+    pub depth_before: Vec<f32>,
+}
+
+/// One interaction.
+#[derive(Clone, Debug)]
+pub struct Sample {
+    /// Its task.
+    pub task: Arc<TaskData>,
+    /// The depth image after, normalised for the encoder (`H*W`).
+    pub depth_after: Vec<f32>,
+    /// `(quaternion xyzw, point, F)`, world frame.
+    pub action: [f32; 10],
+    /// The self-supervised label y (embedding change >= lambda).
+    pub label: bool,
+    /// False for bootstrap interactions, collected before any encoder.
+    pub labeled: bool,
+}
+
+/// A batch: samples grouped so that each task's observation appears once.
+#[derive(Clone, Debug)]
+pub struct Batch {
+    /// The distinct tasks of the batch.
+    pub tasks: Vec<Arc<TaskData>>,
+    /// Per sample, its index in `tasks`.
+    pub task_index: Vec<i64>,
+    /// `B*H*W` normalised depth after.
+    pub depth_after: Vec<f32>,
+    /// Per sample.
+    pub actions: Vec<[f32; 10]>,
+    /// Per sample, 0 or 1.
+    pub labels: Vec<f32>,
+}
+
+impl Batch {
+    /// Samples in the batch.
+    pub fn len(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// Whether it is empty.
+    pub fn is_empty(&self) -> bool {
+        self.actions.is_empty()
+    }
+
+    fn from_samples(samples: Vec<Sample>) -> Self {
+        let mut tasks: Vec<Arc<TaskData>> = Vec::new();
+        let mut index: BTreeMap<String, i64> = BTreeMap::new();
+        let mut batch = Batch {
+            tasks: Vec::new(),
+            task_index: Vec::with_capacity(samples.len()),
+            depth_after: Vec::new(),
+            actions: Vec::with_capacity(samples.len()),
+            labels: Vec::with_capacity(samples.len()),
+        };
+        for s in samples {
+            let i = *index.entry(s.task.task_id.clone()).or_insert_with(|| {
+                tasks.push(Arc::clone(&s.task));
+                tasks.len() as i64 - 1
+            });
+            batch.task_index.push(i);
+            batch.depth_after.extend_from_slice(&s.depth_after);
+            batch.actions.push(s.action);
+            batch.labels.push(if s.label { 1.0 } else { 0.0 });
+        }
+        batch.tasks = tasks;
+        batch
+    }
+}
+
+/// Which tasks a pass reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Split {
+    /// Tasks not held out.
+    Train,
+    /// The held-out tasks.
+    Validation,
+    /// Every task.
+    All,
+}
+
+/// Which interactions a pass reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Labels {
+    /// Every interaction (the autoencoder needs images only).
+    Any,
+    /// Only those labeled by an encoder (the ActAIM model).
+    LabeledOnly,
+}
+
+/// How batches are made.
+#[derive(Clone, Debug)]
+pub struct LoaderConfig {
+    /// Samples per batch.
+    pub batch_size: usize,
+    /// Samples held in the shuffle buffer.
+    pub shuffle_buffer: usize,
+    /// Threads decoding shards.
+    pub threads: usize,
+    /// Every `validation_every`-th task (in sorted order) is held out; 0:
+    /// none.
+    pub validation_every: usize,
+    /// Shard order and shuffling derive from it (and the epoch).
+    pub seed: u64,
+    /// Drop a last batch smaller than `batch_size`.
+    pub drop_last: bool,
+}
+
+impl Default for LoaderConfig {
+    fn default() -> Self {
+        Self {
+            batch_size: 64,
+            shuffle_buffer: 2048,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            validation_every: 10,
+            seed: 0,
+            drop_last: false,
+        }
+    }
+}
+
+/// The committed shards of a folder, their tasks and the split.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    shards: Vec<PathBuf>,
+    validation_tasks: Arc<BTreeSet<String>>,
+    tasks: Vec<String>,
+    input: InputSpec,
+    config: LoaderConfig,
+}
+
+impl Dataset {
+    /// Lists the committed shards under `dir` and their tasks. A shard that
+    /// cannot be opened is skipped with a warning that names it.
+    ///
+    /// # Errors
+    /// [`Error::Data`] if the folder cannot be listed or holds no readable
+    /// shard.
+    pub fn open(dir: &Path, input: InputSpec, config: LoaderConfig) -> Result<Self> {
+        let listed = committed_shards(dir)
+            .map_err(|e| Error::Data(format!("{}: {e}", dir.display())))?;
+        let mut shards = Vec::new();
+        let mut tasks = BTreeSet::new();
+        for path in listed {
+            match ShardReader::open(&path).and_then(|r| r.tasks()) {
+                Ok(summaries) => {
+                    tasks.extend(summaries.into_iter().map(|t| t.task_id));
+                    shards.push(path);
+                }
+                Err(e) => tracing::warn!(
+                    shard = %path.display(),
+                    "skipping a shard that cannot be read: {e} (try `actaim shards recover`)"
+                ),
+            }
+        }
+        if shards.is_empty() {
+            return Err(Error::Data(format!(
+                "no readable committed shard under {}",
+                dir.display()
+            )));
+        }
+        let tasks: Vec<String> = tasks.into_iter().collect();
+        let validation_tasks = if config.validation_every == 0 || tasks.len() < 2 {
+            BTreeSet::new()
+        } else {
+            tasks
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % config.validation_every == config.validation_every - 1)
+                .map(|(_, t)| t.clone())
+                .collect()
+        };
+        Ok(Self {
+            shards,
+            validation_tasks: Arc::new(validation_tasks),
+            tasks,
+            input,
+            config,
+        })
+    }
+
+    /// The shards read.
+    pub fn shards(&self) -> &[PathBuf] {
+        &self.shards
+    }
+
+    /// Every task id, sorted.
+    pub fn tasks(&self) -> &[String] {
+        &self.tasks
+    }
+
+    /// The held-out task ids.
+    pub fn validation_tasks(&self) -> &BTreeSet<String> {
+        &self.validation_tasks
+    }
+
+    /// The loader's configuration.
+    pub fn config(&self) -> &LoaderConfig {
+        &self.config
+    }
+
+    /// The batches of one pass. Decoding runs ahead on a background thread
+    /// while the caller trains.
+    pub fn batches(&self, epoch: u64, split: Split, labels: Labels) -> Batches {
+        let mut order = self.shards.clone();
+        let seed = self.config.seed ^ epoch.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+        let chunk = self.config.threads.max(1);
+        let (tx, rx) = sync_channel::<Vec<Sample>>(2);
+        let input = self.input.clone();
+        let validation = Arc::clone(&self.validation_tasks);
+        let threads = self.config.threads.max(1);
+        std::thread::spawn(move || {
+            let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                Ok(p) => p,
+                Err(e) => {
+                    tracing::error!("decoding threads: {e}");
+                    return;
+                }
+            };
+            for paths in order.chunks(chunk) {
+                // Decoded in parallel, handed on in order: deterministic.
+                let decoded: Vec<Vec<Sample>> = pool.install(|| {
+                    paths
+                        .par_iter()
+                        .map(|p| read_shard(p, &input, split, labels, &validation))
+                        .collect()
+                });
+                for samples in decoded {
+                    if tx.send(samples).is_err() {
+                        return;
+                    }
+                }
+            }
+        });
+        Batches {
+            rx,
+            pending: Vec::new().into_iter(),
+            buffer: Vec::with_capacity(self.config.shuffle_buffer),
+            capacity: self.config.shuffle_buffer.max(1),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
+            batch_size: self.config.batch_size.max(1),
+            drop_last: self.config.drop_last,
+            source_done: false,
+        }
+    }
+
+    /// Every sample of a pass, in memory (for small sets and tests).
+    pub fn samples(&self, split: Split, labels: Labels) -> Vec<Sample> {
+        self.shards
+            .iter()
+            .flat_map(|p| read_shard(p, &self.input, split, labels, &self.validation_tasks))
+            .collect()
+    }
+}
+
+fn keep_task(task: &str, split: Split, validation: &BTreeSet<String>) -> bool {
+    match split {
+        Split::All => true,
+        Split::Train => !validation.contains(task),
+        Split::Validation => validation.contains(task),
+    }
+}
+
+/// Decodes one shard. A record that fails to decode ends the shard with a
+/// warning naming it; what came before is kept.
+fn read_shard(
+    path: &Path,
+    input: &InputSpec,
+    split: Split,
+    labels: Labels,
+    validation: &BTreeSet<String>,
+) -> Vec<Sample> {
+    let reader = match ShardReader::open(path) {
+        Ok(r) => r,
+        Err(e) => {
+            tracing::warn!(shard = %path.display(), "skipping an unreadable shard: {e}");
+            return Vec::new();
+        }
+    };
+    let mut tasks: BTreeMap<String, Arc<TaskData>> = BTreeMap::new();
+    let mut out = Vec::new();
+    for record in reader.interactions() {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => {
+                tracing::warn!(
+                    shard = %path.display(),
+                    kept = out.len(),
+                    "shard is corrupt after {} interactions; skipping the rest: {e}",
+                    out.len()
+                );
+                break;
+            }
+        };
+        let i = &record.interaction;
+        if !keep_task(&i.task_id, split, validation) {
+            continue;
+        }
+        let labeled = i.encoder_version > 0;
+        if labels == Labels::LabeledOnly && !labeled {
+            continue;
+        }
+        let task = match tasks.get(&i.task_id) {
+            Some(t) => Arc::clone(t),
+            None => match task_data(&i.task_id, &record.task, input) {
+                Ok(t) => {
+                    let t = Arc::new(t);
+                    tasks.insert(i.task_id.clone(), Arc::clone(&t));
+                    t
+                }
+                Err(e) => {
+                    tracing::warn!(shard = %path.display(), task = %i.task_id, "skipping a task: {e}");
+                    continue;
+                }
+            },
+        };
+        let depth_after = match preprocess(&i.depth_after, input) {
+            Ok(d) => d,
+            Err(e) => {
+                tracing::warn!(shard = %path.display(), action = i.action_index, "skipping an interaction: {e}");
+                continue;
+            }
+        };
+        out.push(Sample {
+            task,
+            depth_after,
+            action: i.action,
+            label: i.label,
+            labeled,
+        });
+    }
+    out
+}
+
+fn task_data(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<TaskData> {
+    let depth_before =
+        preprocess(&obs.depth_before, input).map_err(|e| Error::Data(e.to_string()))?;
+    let t = &obs.tsdf;
+    Ok(TaskData {
+        task_id: task_id.to_string(),
+        tsdf: t.values.clone(),
+        resolution: t.resolution,
+        tsdf_origin: t.origin_world.to_array(),
+        voxel_m: t.voxel_m,
+        cloud: obs.cloud.points_world.iter().map(|p| p.to_array()).collect(),
+        depth_before,
+    })
+}
+
+/// The batches of one pass (an iterator).
+pub struct Batches {
+    rx: Receiver<Vec<Sample>>,
+    pending: std::vec::IntoIter<Sample>,
+    buffer: Vec<Sample>,
+    capacity: usize,
+    rng: ChaCha8Rng,
+    batch_size: usize,
+    drop_last: bool,
+    source_done: bool,
+}
+
+impl Batches {
+    fn next_sample(&mut self) -> Option<Sample> {
+        loop {
+            if let Some(s) = self.pending.next() {
+                return Some(s);
+            }
+            match self.rx.recv() {
+                Ok(v) => self.pending = v.into_iter(),
+                Err(_) => return None,
+            }
+        }
+    }
+
+    /// The next sample out of the shuffle buffer.
+    fn draw(&mut self) -> Option<Sample> {
+        while !self.source_done && self.buffer.len() < self.capacity {
+            match self.next_sample() {
+                Some(s) => self.buffer.push(s),
+                None => self.source_done = true,
+            }
+        }
+        if self.buffer.is_empty() {
+            return None;
+        }
+        let i = self.rng.random_range(0..self.buffer.len());
+        Some(self.buffer.swap_remove(i))
+    }
+}
+
+impl Iterator for Batches {
+    type Item = Batch;
+
+    fn next(&mut self) -> Option<Batch> {
+        let mut samples = Vec::with_capacity(self.batch_size);
+        while samples.len() < self.batch_size {
+            match self.draw() {
+                Some(s) => samples.push(s),
+                None => break,
+            }
+        }
+        if samples.is_empty() || (self.drop_last && samples.len() < self.batch_size) {
+            return None;
+        }
+        Some(Batch::from_samples(samples))
+    }
+}

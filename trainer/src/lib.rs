@@ -1,0 +1,32 @@
+//! The learner of actaim, on tch (libtorch): the depth autoencoder, the
+//! ActAIM model (mode selector, tri-plane geometry encoder or PointNet++,
+//! action critics and policy) and its goal-conditional fine-tuning, trained
+//! from the collection's MCAP shards.
+//!
+//! Only this crate (and the `actaim` binary above it) links libtorch; the
+//! simulator, shards, coordinator and worker build without it.
+//!
+//! # Layout
+//! - [`data`]: the dataset over shards (streaming, shuffle buffer, split).
+//! - [`autoencoder`]: E_D / D_D and the encoder bundle the workers read.
+//! - [`geometry`]: the tri-plane encoder (TSDF -> v_p); [`pointnet`]: the
+//!   PointNet++ alternative.
+//! - [`model`]: the ActAIM model and its losses.
+//! - [`goal`]: the goal-conditional mode net and its negatives.
+//! - [`optim`]: Adam with checkpointable state; [`checkpoint`]: files.
+//! - [`train`]: the three runs, with resume, curves and summaries.
+//! - [`device`]: `--device cpu|cuda|auto`.
+
+pub mod autoencoder;
+pub mod checkpoint;
+pub mod data;
+pub mod device;
+pub mod error;
+pub mod geometry;
+pub mod goal;
+pub mod model;
+pub mod optim;
+pub mod pointnet;
+pub mod train;
+
+pub use error::{Error, Result};

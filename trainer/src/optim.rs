@@ -1,0 +1,116 @@
+//! Adam, with its state as named tensors so that a checkpoint holds it and
+//! a resumed run continues exactly where it stopped (tch's own optimizer
+//! keeps its moments inside libtorch, out of reach of a checkpoint).
+
+use std::collections::BTreeMap;
+
+use tch::{Kind, Tensor, nn::VarStore};
+
+/// Adam over the trainable variables of a `VarStore`.
+#[derive(Debug)]
+pub struct Adam {
+    lr: f64,
+    beta1: f64,
+    beta2: f64,
+    eps: f64,
+    /// Steps taken.
+    pub step: i64,
+    /// (name, parameter, first moment, second moment), by name.
+    params: Vec<(String, Tensor, Tensor, Tensor)>,
+}
+
+impl Adam {
+    /// Adam with PyTorch's defaults (betas 0.9 / 0.999, eps 1e-8) over the
+    /// variables of `vs` whose name does not start with one of `frozen`.
+    pub fn new(vs: &VarStore, lr: f64, frozen: &[&str]) -> Self {
+        let vars: BTreeMap<String, Tensor> = vs.variables().into_iter().collect();
+        let params = vars
+            .into_iter()
+            .filter(|(name, t)| t.requires_grad() && !frozen.iter().any(|f| name.starts_with(f)))
+            .map(|(name, t)| {
+                let m = t.zeros_like().set_requires_grad(false);
+                let v = t.zeros_like().set_requires_grad(false);
+                (name, t, m, v)
+            })
+            .collect();
+        Self {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            step: 0,
+            params,
+        }
+    }
+
+    /// Zeroes every gradient.
+    pub fn zero_grad(&mut self) {
+        for (_, p, _, _) in &mut self.params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+    }
+
+    /// One update from the current gradients.
+    pub fn step(&mut self) {
+        self.step += 1;
+        let t = self.step as f64;
+        let bias1 = 1.0 - self.beta1.powf(t);
+        let bias2 = 1.0 - self.beta2.powf(t);
+        tch::no_grad(|| {
+            for (_, p, m, v) in &mut self.params {
+                let g = p.grad();
+                if !g.defined() {
+                    continue;
+                }
+                let _ = m.g_mul_scalar_(self.beta1).g_add_(&(&g * (1.0 - self.beta1)));
+                let _ = v
+                    .g_mul_scalar_(self.beta2)
+                    .g_add_(&(&g * &g * (1.0 - self.beta2)));
+                let denom = (&*v / bias2).sqrt() + self.eps;
+                let update = (&*m / bias1) / denom * self.lr;
+                let _ = p.g_sub_(&update);
+            }
+        });
+    }
+
+    /// The state as named tensors (moments and the step), for checkpoints.
+    pub fn state(&self) -> Vec<(String, Tensor)> {
+        let mut out = Vec::with_capacity(2 * self.params.len() + 1);
+        for (name, _, m, v) in &self.params {
+            out.push((format!("adam.m.{name}"), m.shallow_clone()));
+            out.push((format!("adam.v.{name}"), v.shallow_clone()));
+        }
+        out.push((
+            "adam.step".into(),
+            Tensor::from_slice(&[self.step]).to_kind(Kind::Int64),
+        ));
+        out
+    }
+
+    /// Restores the state written by [`Adam::state`]; names it lacks are
+    /// left at zero and reported.
+    pub fn load_state(&mut self, tensors: &BTreeMap<String, Tensor>) -> Vec<String> {
+        let mut missing = Vec::new();
+        tch::no_grad(|| {
+            for (name, _, m, v) in &mut self.params {
+                match (
+                    tensors.get(&format!("adam.m.{name}")),
+                    tensors.get(&format!("adam.v.{name}")),
+                ) {
+                    (Some(tm), Some(tv)) if tm.size() == m.size() && tv.size() == v.size() => {
+                        m.copy_(tm);
+                        v.copy_(tv);
+                    }
+                    _ => missing.push(name.clone()),
+                }
+            }
+        });
+        if let Some(s) = tensors.get("adam.step") {
+            self.step = s.int64_value(&[0]);
+        }
+        missing
+    }
+}

@@ -1,0 +1,603 @@
+//! The training runs: the depth autoencoder, the ActAIM model and its
+//! goal-conditional fine-tuning. Each run checkpoints after every epoch into
+//! its output folder and, rerun with the same settings, resumes there; each
+//! writes its loss curves (`losses.csv`) and returns a summary.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use actaim_encoder::{DepthEncoder, EncoderDescription};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+use crate::autoencoder::{AutoEncoder, ENCODER_PATH, Encoder};
+use crate::checkpoint::Checkpoint;
+use crate::data::{Batch, Dataset, Labels, LoaderConfig, Split};
+use crate::device::DeviceChoice;
+use crate::error::{Error, Result, io};
+use crate::goal::GoalNet;
+use crate::model::{ActAim, Backbone, Inputs, ModelConfig, paths};
+use crate::optim::Adam;
+
+/// Settings shared by the runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainOptions {
+    /// Passes over the training tasks.
+    pub epochs: u32,
+    /// Adam's learning rate.
+    pub lr: f64,
+    /// Samples per batch.
+    pub batch_size: usize,
+    /// Seeds weights, shuffling and sampling.
+    pub seed: u64,
+    /// Every n-th task (sorted) is held out for validation; 0: none.
+    pub validation_every: usize,
+    /// Threads decoding shards.
+    pub loader_threads: usize,
+    /// Samples in the shuffle buffer.
+    pub shuffle_buffer: usize,
+}
+
+impl TrainOptions {
+    /// Defaults of the autoencoder run (public code: batch 16).
+    pub fn autoencoder() -> Self {
+        Self {
+            epochs: 4,
+            lr: 1e-3,
+            batch_size: 16,
+            seed: 0,
+            validation_every: 10,
+            loader_threads: 2,
+            shuffle_buffer: 1024,
+        }
+    }
+
+    /// Defaults of the ActAIM run (public code: batch 64; a higher rate
+    /// than its 5e-5 because our runs are hundreds of steps, not 400 epochs).
+    pub fn actaim() -> Self {
+        Self {
+            epochs: 8,
+            lr: 5e-4,
+            batch_size: 64,
+            ..Self::autoencoder()
+        }
+    }
+
+    fn loader(&self) -> LoaderConfig {
+        LoaderConfig {
+            batch_size: self.batch_size,
+            shuffle_buffer: self.shuffle_buffer,
+            threads: self.loader_threads,
+            validation_every: self.validation_every,
+            seed: self.seed,
+            drop_last: false,
+        }
+    }
+}
+
+/// One epoch's mean losses.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpochLosses {
+    /// 1-based.
+    pub epoch: u32,
+    /// Optimizer steps so far.
+    pub step: i64,
+    /// Mean training loss.
+    pub train: f64,
+    /// Mean validation loss (NaN without validation tasks).
+    pub validation: f64,
+    /// Named terms of the training loss.
+    pub terms: Vec<(String, f64)>,
+    /// Training samples per second this epoch.
+    pub samples_per_s: f64,
+}
+
+/// A run's progress, in the checkpoint's JSON.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunMeta {
+    /// `autoencoder`, `actaim` or `goal`.
+    pub kind: String,
+    /// Its settings.
+    pub options: TrainOptions,
+    /// The model's sizes (ActAIM and goal runs).
+    pub model: Option<ModelConfig>,
+    /// The encoder's description.
+    pub encoder: EncoderDescription,
+    /// One row per finished epoch.
+    pub history: Vec<EpochLosses>,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    /// `autoencoder`, `actaim` or `goal`.
+    pub kind: String,
+    /// Epochs done (resumed ones included).
+    pub epochs: u32,
+    /// The last epoch's losses.
+    pub last: Option<EpochLosses>,
+    /// The checkpoint.
+    pub checkpoint: PathBuf,
+    /// The encoder bundle (autoencoder runs) or the one used.
+    pub encoder: PathBuf,
+    /// The loss curves.
+    pub curves: PathBuf,
+}
+
+/// The encoder bundle's file name in a run folder.
+pub const ENCODER_FILE: &str = "encoder.safetensors";
+
+fn prepare_out(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(io(out))
+}
+
+fn progress(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{prefix} [{bar:30}] {pos}/{len} batches {elapsed_precise} {msg}",
+    ) {
+        pb.set_style(style.progress_chars("=> "));
+    }
+    pb.set_prefix(what.to_string());
+    pb
+}
+
+fn write_curves(path: &Path, history: &[EpochLosses]) -> Result<()> {
+    let mut csv = String::from("epoch,step,train,validation,samples_per_s");
+    if let Some(first) = history.first() {
+        for (name, _) in &first.terms {
+            csv.push(',');
+            csv.push_str(name);
+        }
+    }
+    csv.push('\n');
+    for h in history {
+        csv.push_str(&format!(
+            "{},{},{:.6},{:.6},{:.1}",
+            h.epoch, h.step, h.train, h.validation, h.samples_per_s
+        ));
+        for (_, v) in &h.terms {
+            csv.push_str(&format!(",{v:.6}"));
+        }
+        csv.push('\n');
+    }
+    std::fs::write(path, csv).map_err(io(path))
+}
+
+/// Resumes `meta` from `ck` if it exists and matches, else starts it.
+fn resume(
+    ck: &Checkpoint,
+    fresh: RunMeta,
+    vs: &VarStore,
+    adam: &mut Adam,
+) -> Result<RunMeta> {
+    if !ck.exists() {
+        return Ok(fresh);
+    }
+    let stored: RunMeta = ck.read_meta()?;
+    let same = stored.kind == fresh.kind
+        && stored.model == fresh.model
+        && stored.encoder == fresh.encoder
+        && TrainOptions {
+            epochs: fresh.options.epochs,
+            ..stored.options.clone()
+        } == fresh.options;
+    if !same {
+        return Err(Error::Checkpoint {
+            path: ck.meta.display().to_string(),
+            message: "it belongs to a run with other settings; use another --out or the same settings".into(),
+        });
+    }
+    ck.load_into(vs, &[], Some(adam))?;
+    tracing::info!(epochs = stored.history.len(), "resuming from the checkpoint");
+    Ok(RunMeta {
+        options: fresh.options,
+        ..stored
+    })
+}
+
+/// Estimated batches of a pass (for the progress bar).
+fn batches_estimate(dataset: &Dataset, samples: u64) -> u64 {
+    samples.div_ceil(dataset.config().batch_size.max(1) as u64).max(1)
+}
+
+/// Trains E_D / D_D on every depth image of the shards (bootstrap ones
+/// included) and writes the bundle the workers read.
+///
+/// # Errors
+/// On unreadable data, a checkpoint of another run, or libtorch errors.
+pub fn train_autoencoder(
+    shards: &Path,
+    out: &Path,
+    options: &TrainOptions,
+    image_side: u32,
+    device: DeviceChoice,
+) -> Result<RunSummary> {
+    prepare_out(out)?;
+    let device = device.device()?;
+    tch::manual_seed(options.seed as i64);
+    let description = EncoderDescription::default_for(image_side, image_side)?;
+    let dataset = Dataset::open(shards, description.input.clone(), options.loader())?;
+    let vs = VarStore::new(device);
+    let ae = AutoEncoder::new(&vs.root(), &description)?;
+    let mut adam = Adam::new(&vs, options.lr, &[]);
+    let ck = Checkpoint::new(out, "autoencoder");
+    let fresh = RunMeta {
+        kind: "autoencoder".into(),
+        options: options.clone(),
+        model: None,
+        encoder: description.clone(),
+        history: Vec::new(),
+    };
+    let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
+    let total_samples: u64 = dataset.shards().len() as u64 * 16;
+    let curves = out.join("losses.csv");
+    let bundle = out.join(ENCODER_FILE);
+    for epoch in meta.history.len() as u32..options.epochs {
+        let pb = progress(batches_estimate(&dataset, total_samples), &format!("autoencoder {}/{}", epoch + 1, options.epochs));
+        let start = Instant::now();
+        let (mut sum, mut n, mut samples) = (0.0, 0u64, 0u64);
+        for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::Any) {
+            let images = images_of(&batch, device);
+            adam.zero_grad();
+            let loss = ae.loss(&images);
+            loss.backward();
+            adam.step();
+            sum += loss.double_value(&[]);
+            n += 1;
+            samples += images.size()[0] as u64;
+            pb.inc(1);
+            pb.set_message(format!("mse {:.5}", sum / n as f64));
+        }
+        pb.finish_and_clear();
+        let validation = tch::no_grad(|| {
+            mean_over(dataset.batches(u64::from(epoch), Split::Validation, Labels::Any), |b| {
+                ae.loss(&images_of(b, device)).double_value(&[])
+            })
+        });
+        let row = EpochLosses {
+            epoch: epoch + 1,
+            step: adam.step,
+            train: if n > 0 { sum / n as f64 } else { f64::NAN },
+            validation,
+            terms: Vec::new(),
+            samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+        };
+        tracing::info!(epoch = row.epoch, train = row.train, validation = row.validation, "autoencoder epoch");
+        meta.history.push(row);
+        ck.save(&vs, Some(&adam), &meta)?;
+        write_curves(&curves, &meta.history)?;
+        let note = format!("autoencoder epoch {} of {}", epoch + 1, options.epochs);
+        let bytes = ae.encoder.to_bundle(&note)?;
+        std::fs::write(&bundle, bytes).map_err(io(&bundle))?;
+    }
+    if !bundle.exists() {
+        let bytes = ae.encoder.to_bundle("autoencoder")?;
+        std::fs::write(&bundle, bytes).map_err(io(&bundle))?;
+    }
+    Ok(RunSummary {
+        kind: meta.kind,
+        epochs: meta.history.len() as u32,
+        last: meta.history.last().cloned(),
+        checkpoint: ck.tensors,
+        encoder: bundle,
+        curves,
+    })
+}
+
+/// The depth images of a batch: every image after and each task's before.
+fn images_of(batch: &Batch, device: Device) -> Tensor {
+    let inputs = Inputs::of_batch(batch, device);
+    Tensor::cat(&[inputs.depth_after, inputs.depth_before], 0)
+}
+
+fn mean_over(batches: impl Iterator<Item = Batch>, mut f: impl FnMut(&Batch) -> f64) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for b in batches {
+        sum += f(&b);
+        n += 1;
+    }
+    if n == 0 { f64::NAN } else { sum / n as f64 }
+}
+
+/// Loads an encoder bundle into a frozen tch encoder (its own VarStore).
+///
+/// # Errors
+/// If the bundle is unreadable or does not match its description.
+pub fn load_encoder(bundle: &Path, device: Device) -> Result<(VarStore, Encoder)> {
+    let bytes = std::fs::read(bundle).map_err(io(bundle))?;
+    let enc = DepthEncoder::from_bytes(&bytes)?;
+    let vs = VarStore::new(device);
+    let encoder = Encoder::new(&(vs.root() / ENCODER_PATH), enc.description());
+    tch::no_grad(|| -> Result<()> {
+        for (name, mut var) in vs.variables() {
+            let key = name.trim_start_matches(&format!("{ENCODER_PATH}."));
+            let t = enc.weights().get(key).ok_or_else(|| Error::Checkpoint {
+                path: bundle.display().to_string(),
+                message: format!("no tensor '{key}'"),
+            })?;
+            let shape: Vec<i64> = t.shape.iter().map(|&s| s as i64).collect();
+            var.copy_(&Tensor::from_slice(&t.values).view(shape.as_slice()).to_device(device));
+        }
+        Ok(())
+    })?;
+    let mut vs = vs;
+    vs.freeze();
+    Ok((vs, encoder))
+}
+
+/// E_D codes of each sample's image before (`[B, code]`) and after.
+pub fn codes(encoder: &Encoder, inputs: &Inputs) -> (Tensor, Tensor) {
+    tch::no_grad(|| {
+        let before = encoder.forward(&inputs.depth_before).index_select(0, &inputs.task_index);
+        let after = encoder.forward(&inputs.depth_after);
+        (before, after)
+    })
+}
+
+fn term_rows(terms: &[(&str, f64)], n: f64) -> Vec<(String, f64)> {
+    terms.iter().map(|(k, v)| ((*k).to_string(), v / n)).collect()
+}
+
+/// Trains the ActAIM model on the labeled interactions of the shards with a
+/// frozen depth encoder.
+///
+/// # Errors
+/// On unreadable data or encoder, a checkpoint of another run, or libtorch
+/// errors.
+pub fn train_actaim(
+    shards: &Path,
+    encoder_bundle: &Path,
+    out: &Path,
+    options: &TrainOptions,
+    backbone: Backbone,
+    device: DeviceChoice,
+) -> Result<RunSummary> {
+    prepare_out(out)?;
+    let device = device.device()?;
+    tch::manual_seed(options.seed as i64);
+    let (_enc_vs, encoder) = load_encoder(encoder_bundle, device)?;
+    let description = encoder.description().clone();
+    let local_bundle = out.join(ENCODER_FILE);
+    if std::fs::canonicalize(encoder_bundle).ok() != std::fs::canonicalize(&local_bundle).ok() {
+        std::fs::copy(encoder_bundle, &local_bundle).map_err(io(&local_bundle))?;
+    }
+    let dataset = Dataset::open(shards, description.input.clone(), options.loader())?;
+    let config = ModelConfig {
+        backbone,
+        code_dim: description.code_dim as i64,
+        hidden: 64,
+    };
+    let vs = VarStore::new(device);
+    let model = ActAim::new(&vs.root(), config.clone());
+    let mut adam = Adam::new(&vs, options.lr, &[paths::GOAL]);
+    let name = match backbone {
+        Backbone::TriPlane => "actaim",
+        Backbone::PointNet => "actaim_pn2",
+    };
+    let ck = Checkpoint::new(out, name);
+    let fresh = RunMeta {
+        kind: name.into(),
+        options: options.clone(),
+        model: Some(config),
+        encoder: description,
+        history: Vec::new(),
+    };
+    let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
+    let curves = out.join(format!("{name}_losses.csv"));
+    let estimate = batches_estimate(&dataset, dataset.shards().len() as u64 * 16);
+    for epoch in meta.history.len() as u32..options.epochs {
+        let pb = progress(estimate, &format!("{name} {}/{}", epoch + 1, options.epochs));
+        let start = Instant::now();
+        let (mut sum, mut n, mut samples) = (0.0, 0usize, 0usize);
+        let mut terms = [("q", 0.0), ("q_point", 0.0), ("policy", 0.0), ("kl", 0.0), ("recon", 0.0), ("accuracy", 0.0)];
+        for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
+            let inputs = Inputs::of_batch(&batch, device);
+            let (e0, e1) = codes(&encoder, &inputs);
+            adam.zero_grad();
+            let l = model.losses(&inputs, &e0, &e1, None, true);
+            l.total.backward();
+            adam.step();
+            sum += l.total.double_value(&[]);
+            n += 1;
+            samples += batch.len();
+            for (t, v) in terms.iter_mut().zip([l.q, l.q_point, l.policy, l.kl, l.recon, l.accuracy]) {
+                t.1 += v;
+            }
+            pb.inc(1);
+            pb.set_message(format!(
+                "loss {:.4} (Q {:.3}, Qp {:.3}, pi {:.3}, kl {:.3}) acc {:.2}",
+                sum / n as f64,
+                terms[0].1 / n as f64,
+                terms[1].1 / n as f64,
+                terms[2].1 / n as f64,
+                terms[3].1 / n as f64,
+                terms[5].1 / n as f64
+            ));
+        }
+        pb.finish_and_clear();
+        if n == 0 {
+            return Err(Error::Data(format!(
+                "no labeled interaction in the training tasks under {}",
+                shards.display()
+            )));
+        }
+        let validation = tch::no_grad(|| {
+            mean_over(dataset.batches(u64::from(epoch), Split::Validation, Labels::LabeledOnly), |b| {
+                let inputs = Inputs::of_batch(b, device);
+                let (e0, e1) = codes(&encoder, &inputs);
+                model.losses(&inputs, &e0, &e1, None, false).total.double_value(&[])
+            })
+        });
+        let row = EpochLosses {
+            epoch: epoch + 1,
+            step: adam.step,
+            train: sum / n as f64,
+            validation,
+            terms: term_rows(&terms, n as f64),
+            samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+        };
+        tracing::info!(epoch = row.epoch, train = row.train, validation = row.validation, "{name} epoch");
+        meta.history.push(row);
+        ck.save(&vs, Some(&adam), &meta)?;
+        write_curves(&curves, &meta.history)?;
+    }
+    Ok(RunSummary {
+        kind: meta.kind,
+        epochs: meta.history.len() as u32,
+        last: meta.history.last().cloned(),
+        checkpoint: ck.tensors,
+        encoder: local_bundle,
+        curves,
+    })
+}
+
+/// A trained ActAIM model read back from its run folder.
+pub struct LoadedModel {
+    /// Its variables (the goal net's too, if fine-tuned).
+    pub vs: VarStore,
+    /// The model.
+    pub model: ActAim,
+    /// The goal-conditional mode net, if the checkpoint has one.
+    pub goal: Option<GoalNet>,
+    /// Its frozen depth encoder.
+    pub encoder: Encoder,
+    /// Keeps the encoder's variables alive.
+    pub encoder_vs: VarStore,
+    /// The run's metadata.
+    pub meta: RunMeta,
+}
+
+/// Loads the checkpoint file `checkpoint` (`<dir>/<name>.safetensors`) and
+/// the encoder bundle beside it.
+///
+/// # Errors
+/// If a file is missing or does not match.
+pub fn load_model(checkpoint: &Path, device: DeviceChoice) -> Result<LoadedModel> {
+    let device = device.device()?;
+    let dir = checkpoint.parent().unwrap_or(Path::new("."));
+    let name = checkpoint
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .ok_or_else(|| Error::Config(format!("{}: not a checkpoint file", checkpoint.display())))?;
+    let ck = Checkpoint::new(dir, name);
+    let meta: RunMeta = ck.read_meta()?;
+    let config = meta.model.clone().ok_or_else(|| Error::Checkpoint {
+        path: ck.meta.display().to_string(),
+        message: "it is not an ActAIM model's checkpoint".into(),
+    })?;
+    let (encoder_vs, encoder) = load_encoder(&dir.join(ENCODER_FILE), device)?;
+    let vs = VarStore::new(device);
+    let model = ActAim::new(&vs.root(), config.clone());
+    let has_goal = ck.read_tensors()?.keys().any(|k| k.starts_with(paths::GOAL));
+    let goal = has_goal.then(|| GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim));
+    ck.load_into(&vs, &[], None)?;
+    Ok(LoadedModel {
+        vs,
+        model,
+        goal,
+        encoder,
+        encoder_vs,
+        meta,
+    })
+}
+
+/// Fine-tunes a goal-conditional mode net z = f(E_D(D0), E_D(goal)) with the
+/// rest of the model frozen; writes `<out>/goal.safetensors`.
+///
+/// # Errors
+/// As [`train_actaim`].
+pub fn train_goal(
+    checkpoint: &Path,
+    shards: &Path,
+    out: &Path,
+    options: &TrainOptions,
+    device_choice: DeviceChoice,
+) -> Result<RunSummary> {
+    prepare_out(out)?;
+    let device = device_choice.device()?;
+    tch::manual_seed(options.seed as i64);
+    let dir = checkpoint.parent().unwrap_or(Path::new("."));
+    let base: RunMeta = Checkpoint::new(
+        dir,
+        checkpoint.file_stem().and_then(|s| s.to_str()).unwrap_or("actaim"),
+    )
+    .read_meta()?;
+    let config = base.model.clone().ok_or_else(|| Error::Config(format!(
+        "{}: not an ActAIM model's checkpoint",
+        checkpoint.display()
+    )))?;
+    let (_enc_vs, encoder) = load_encoder(&dir.join(ENCODER_FILE), device)?;
+    let local_bundle = out.join(ENCODER_FILE);
+    if std::fs::canonicalize(dir.join(ENCODER_FILE)).ok() != std::fs::canonicalize(&local_bundle).ok() {
+        std::fs::copy(dir.join(ENCODER_FILE), &local_bundle).map_err(io(&local_bundle))?;
+    }
+    let vs = VarStore::new(device);
+    let model = ActAim::new(&vs.root(), config.clone());
+    let goal = GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim);
+    let base_ck = Checkpoint::new(
+        dir,
+        checkpoint.file_stem().and_then(|s| s.to_str()).unwrap_or("actaim"),
+    );
+    // Everything but the goal net comes from the trained model, frozen.
+    let frozen = ["modes", "triplane", "pointnet", "q", "policy"];
+    base_ck.load_into(&vs, &frozen, None)?;
+    let mut adam = Adam::new(&vs, options.lr, &frozen);
+    let dataset = Dataset::open(shards, base.encoder.input.clone(), options.loader())?;
+    let ck = Checkpoint::new(out, "goal");
+    let fresh = RunMeta {
+        kind: "goal".into(),
+        options: options.clone(),
+        model: Some(config),
+        encoder: base.encoder.clone(),
+        history: Vec::new(),
+    };
+    let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
+    let curves = out.join("goal_losses.csv");
+    for epoch in meta.history.len() as u32..options.epochs {
+        let pb = progress(batches_estimate(&dataset, dataset.shards().len() as u64 * 16), &format!("goal {}/{}", epoch + 1, options.epochs));
+        let start = Instant::now();
+        let (mut sum, mut n, mut samples) = (0.0, 0usize, 0usize);
+        for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
+            let inputs = Inputs::of_batch(&batch, device);
+            let (e0, e1) = codes(&encoder, &inputs);
+            let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
+            adam.zero_grad();
+            let z = goal.forward(&e0a, &goal_codes);
+            let l = model.losses(&aug, &e0a, &goal_codes, Some(z), true);
+            l.total.backward();
+            adam.step();
+            sum += l.total.double_value(&[]);
+            n += 1;
+            samples += aug.labels.size()[0] as usize;
+            pb.inc(1);
+            pb.set_message(format!("loss {:.4} acc {:.2}", sum / n as f64, l.accuracy));
+        }
+        pb.finish_and_clear();
+        if n == 0 {
+            return Err(Error::Data("no labeled interaction to fine-tune on".into()));
+        }
+        let row = EpochLosses {
+            epoch: epoch + 1,
+            step: adam.step,
+            train: sum / n as f64,
+            validation: f64::NAN,
+            terms: Vec::new(),
+            samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+        };
+        meta.history.push(row);
+        ck.save(&vs, Some(&adam), &meta)?;
+        write_curves(&curves, &meta.history)?;
+    }
+    let _ = Kind::Float;
+    Ok(RunSummary {
+        kind: meta.kind,
+        epochs: meta.history.len() as u32,
+        last: meta.history.last().cloned(),
+        checkpoint: ck.tensors,
+        encoder: local_bundle,
+        curves,
+    })
+}
