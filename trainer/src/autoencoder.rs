@@ -91,17 +91,20 @@ impl Encoder {
     pub fn weights(&self) -> Result<Weights> {
         let mut tensors = BTreeMap::new();
         let raw = |t: &Tensor| -> Result<RawTensor> {
-            let t = t.detach().to_device(tch::Device::Cpu).to_kind(Kind::Float).contiguous();
+            let t = t
+                .detach()
+                .to_device(tch::Device::Cpu)
+                .to_kind(Kind::Float)
+                .contiguous();
             let shape: Vec<usize> = t.size().iter().map(|&s| s as usize).collect();
             let values = Vec::<f32>::try_from(t.flatten(0, -1))?;
             Ok(RawTensor { shape, values })
         };
         for (i, c) in self.convs.iter().enumerate() {
             tensors.insert(actaim_encoder::weights::conv_weight_name(i), raw(&c.ws)?);
-            let bias = c
-                .bs
-                .as_ref()
-                .ok_or_else(|| Error::Config(format!("conv {i} has no bias")))?;
+            let bias =
+                c.bs.as_ref()
+                    .ok_or_else(|| Error::Config(format!("conv {i} has no bias")))?;
             tensors.insert(actaim_encoder::weights::conv_bias_name(i), raw(bias)?);
         }
         tensors.insert(

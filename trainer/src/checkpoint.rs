@@ -65,7 +65,8 @@ impl Checkpoint {
     /// # Errors
     /// [`Error::Checkpoint`] if it is missing or not this run's kind.
     pub fn read_meta<M: DeserializeOwned>(&self) -> Result<M> {
-        let bytes = std::fs::read(&self.meta).map_err(|e| self.error(&self.meta, &e.to_string()))?;
+        let bytes =
+            std::fs::read(&self.meta).map_err(|e| self.error(&self.meta, &e.to_string()))?;
         serde_json::from_slice(&bytes).map_err(|e| self.error(&self.meta, &e.to_string()))
     }
 
@@ -86,7 +87,12 @@ impl Checkpoint {
     /// # Errors
     /// [`Error::Checkpoint`] if a wanted variable is missing or its shape
     /// differs.
-    pub fn load_into(&self, vs: &VarStore, prefixes: &[&str], adam: Option<&mut Adam>) -> Result<()> {
+    pub fn load_into(
+        &self,
+        vs: &VarStore,
+        prefixes: &[&str],
+        adam: Option<&mut Adam>,
+    ) -> Result<()> {
         let tensors = self.read_tensors()?;
         let device = vs.device();
         tch::no_grad(|| -> Result<()> {
@@ -100,7 +106,11 @@ impl Checkpoint {
                 if t.size() != var.size() {
                     return Err(self.error(
                         &self.tensors,
-                        &format!("'{name}' has shape {:?}, the model wants {:?}", t.size(), var.size()),
+                        &format!(
+                            "'{name}' has shape {:?}, the model wants {:?}",
+                            t.size(),
+                            var.size()
+                        ),
                     ));
                 }
                 var.copy_(&t.to_device(device));
@@ -110,7 +120,10 @@ impl Checkpoint {
         if let Some(a) = adam {
             let missing = a.load_state(&tensors);
             if !missing.is_empty() {
-                tracing::warn!(count = missing.len(), "optimizer state missing for some variables; they restart at zero");
+                tracing::warn!(
+                    count = missing.len(),
+                    "optimizer state missing for some variables; they restart at zero"
+                );
             }
         }
         Ok(())

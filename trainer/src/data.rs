@@ -179,8 +179,8 @@ impl Dataset {
     /// [`Error::Data`] if the folder cannot be listed or holds no readable
     /// shard.
     pub fn open(dir: &Path, input: InputSpec, config: LoaderConfig) -> Result<Self> {
-        let listed = committed_shards(dir)
-            .map_err(|e| Error::Data(format!("{}: {e}", dir.display())))?;
+        let listed =
+            committed_shards(dir).map_err(|e| Error::Data(format!("{}: {e}", dir.display())))?;
         let mut shards = Vec::new();
         let mut tasks = BTreeSet::new();
         for path in listed {
@@ -385,7 +385,12 @@ fn task_data(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<
         resolution: t.resolution,
         tsdf_origin: t.origin_world.to_array(),
         voxel_m: t.voxel_m,
-        cloud: obs.cloud.points_world.iter().map(|p| p.to_array()).collect(),
+        cloud: obs
+            .cloud
+            .points_world
+            .iter()
+            .map(|p| p.to_array())
+            .collect(),
         depth_before,
     })
 }

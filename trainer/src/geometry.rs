@@ -73,7 +73,10 @@ impl UNet2d {
                     ..Default::default()
                 },
             );
-            up.push((t, DoubleConv::new(&(p / "up" / level / "c"), 2 * c_out, c_out)));
+            up.push((
+                t,
+                DoubleConv::new(&(p / "up" / level / "c"), 2 * c_out, c_out),
+            ));
             c_in = c_out;
         }
         let out = nn::conv2d(p / "out", c_in, channels, 1, Default::default());
@@ -137,7 +140,10 @@ impl TriPlaneEncoder {
     /// columns x), yz (rows z, columns y).
     pub fn planes(&self, tsdf: &Tensor) -> Tensor {
         let x = tsdf.unsqueeze(1);
-        let f = self.voxel_b.forward(&self.voxel_a.forward(&x).relu()).relu();
+        let f = self
+            .voxel_b
+            .forward(&self.voxel_a.forward(&x).relu())
+            .relu();
         // f: [T, C, Z, Y, X]; average out the axis each plane does not span.
         let xy = f.mean_dim([2i64].as_slice(), false, Kind::Float);
         let xz = f.mean_dim([3i64].as_slice(), false, Kind::Float);
@@ -168,7 +174,8 @@ impl TriPlaneEncoder {
         let (b, n) = (g.size()[0], g.size()[1]);
         let coord = |i: i64| g.select(2, i);
         // grid_sample takes (u, v) = (column, row); coords are (x, y, z).
-        let uv = |row: i64, col: i64| Tensor::stack(&[coord(col), coord(row)], 2).view([b, 1, n, 2]);
+        let uv =
+            |row: i64, col: i64| Tensor::stack(&[coord(col), coord(row)], 2).view([b, 1, n, 2]);
         let planes_uv = [uv(1, 0), uv(2, 0), uv(2, 1)];
         let feats: Vec<Tensor> = planes_uv
             .iter()

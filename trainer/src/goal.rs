@@ -37,8 +37,10 @@ impl GoalNet {
 /// The batch with one negative row per success that has an opposite-mode
 /// partner in the batch: (augmented inputs, codes before, goal codes).
 pub fn with_negatives(inputs: &Inputs, e0: &Tensor, e1: &Tensor) -> (Inputs, Tensor, Tensor) {
-    let labels: Vec<f32> = Vec::<f32>::try_from(inputs.labels.to_device(tch::Device::Cpu)).unwrap_or_default();
-    let tasks: Vec<i64> = Vec::<i64>::try_from(inputs.task_index.to_device(tch::Device::Cpu)).unwrap_or_default();
+    let labels: Vec<f32> =
+        Vec::<f32>::try_from(inputs.labels.to_device(tch::Device::Cpu)).unwrap_or_default();
+    let tasks: Vec<i64> =
+        Vec::<i64>::try_from(inputs.task_index.to_device(tch::Device::Cpu)).unwrap_or_default();
     let change = (e1 - e0).to_device(tch::Device::Cpu);
     let norm = change.norm_scalaropt_dim(2, [1i64].as_slice(), true) + 1e-8;
     let unit = &change / norm;

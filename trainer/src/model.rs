@@ -186,11 +186,15 @@ impl Inputs {
             .collect();
         let n = tasks.len() as i64;
         Self {
-            tsdf: Tensor::from_slice(&tsdf).view([n, r, r, r]).to_device(device),
+            tsdf: Tensor::from_slice(&tsdf)
+                .view([n, r, r, r])
+                .to_device(device),
             origin: Tensor::from_slice(&origin).view([n, 3]).to_device(device),
             voxel: Tensor::from_slice(&voxel).to_device(device),
             resolution: r,
-            depth_before: Tensor::from_slice(&before).view([n, 1, s, s]).to_device(device),
+            depth_before: Tensor::from_slice(&before)
+                .view([n, 1, s, s])
+                .to_device(device),
             task_index: Tensor::zeros([0], (Kind::Int64, device)),
             depth_after: Tensor::zeros([0, 1, s, s], (Kind::Float, device)),
             actions: Tensor::zeros([0, 10], (Kind::Float, device)),
@@ -279,11 +283,15 @@ impl ActAim {
             return TriPlaneEncoder::point_features(&planes, task_index, &grid);
         }
         let Some(pn) = &self.pointnet else {
-            return Tensor::zeros([points.size()[0], POINT_FEATURE_DIM], (Kind::Float, points.device()));
+            return Tensor::zeros(
+                [points.size()[0], POINT_FEATURE_DIM],
+                (Kind::Float, points.device()),
+            );
         };
         let device = points.device();
         let mut out = Tensor::zeros([points.size()[0], POINT_FEATURE_DIM], (Kind::Float, device));
-        let rows: Vec<i64> = Vec::<i64>::try_from(task_index.to_device(Device::Cpu)).unwrap_or_default();
+        let rows: Vec<i64> =
+            Vec::<i64>::try_from(task_index.to_device(Device::Cpu)).unwrap_or_default();
         for (t, task) in inputs.tasks.iter().enumerate() {
             let mine: Vec<i64> = rows
                 .iter()
@@ -313,19 +321,31 @@ impl ActAim {
 
     /// Q_p's logit for (v_p, z).
     pub fn q_point_logit(&self, vp: &Tensor, z: &Tensor) -> Tensor {
-        self.q_point.forward(&Tensor::cat(&[vp, z], 1)).squeeze_dim(1)
+        self.q_point
+            .forward(&Tensor::cat(&[vp, z], 1))
+            .squeeze_dim(1)
     }
 
     /// The policy's (unit quaternion, unit F) at point p (world) for (v_p, z).
     pub fn policy(&self, vp: &Tensor, z: &Tensor, p: &Tensor) -> (Tensor, Tensor) {
         let out = self.policy.forward(&Tensor::cat(&[vp, z, p], 1));
-        (normalize(&out.narrow(1, 0, 4)), normalize(&out.narrow(1, 4, 3)))
+        (
+            normalize(&out.narrow(1, 0, 4)),
+            normalize(&out.narrow(1, 4, 3)),
+        )
     }
 
     /// The losses of a batch given its codes before `[B, code]` and after
     /// `[B, code]` (from the frozen E_D) and the latent to use (`None`: the
     /// CVAE's posterior).
-    pub fn losses(&self, inputs: &Inputs, e0: &Tensor, e1: &Tensor, z: Option<Tensor>, train: bool) -> Losses {
+    pub fn losses(
+        &self,
+        inputs: &Inputs,
+        e0: &Tensor,
+        e1: &Tensor,
+        z: Option<Tensor>,
+        train: bool,
+    ) -> Losses {
         let (z, kl, recon) = match z {
             Some(z) => {
                 let zero = Tensor::zeros([], (Kind::Float, e0.device()));
@@ -340,7 +360,8 @@ impl ActAim {
         let y = &inputs.labels;
         let vp = self.point_features(inputs, &inputs.task_index, &point);
         let q = self.q_logit(&vp, &z, &quat, &f);
-        let q_loss = q.binary_cross_entropy_with_logits::<Tensor>(y, None, None, tch::Reduction::Mean);
+        let q_loss =
+            q.binary_cross_entropy_with_logits::<Tensor>(y, None, None, tch::Reduction::Mean);
         // y_p: the best of QP_SAMPLES random (R, F) at the point, under Q.
         let b = vp.size()[0];
         let y_p = tch::no_grad(|| {
@@ -356,8 +377,13 @@ impl ActAim {
         let qp_loss =
             qp.binary_cross_entropy_with_logits::<Tensor>(&y_p, None, None, tch::Reduction::Mean);
         let (pq, pf) = self.policy(&vp, &z, &point);
-        let rot = 1.0 - (&pq * &quat).sum_dim_intlist([1i64].as_slice(), false, Kind::Float).abs();
-        let dir = (&pf - &f).square().sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+        let rot = 1.0
+            - (&pq * &quat)
+                .sum_dim_intlist([1i64].as_slice(), false, Kind::Float)
+                .abs();
+        let dir = (&pf - &f)
+            .square()
+            .sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
         let positives = y.sum(Kind::Float).clamp_min(1.0);
         let per_sample: Tensor = (rot + dir) * y;
         let policy_loss = per_sample.sum(Kind::Float) / positives;

@@ -65,7 +65,9 @@ impl Adam {
                 if !g.defined() {
                     continue;
                 }
-                let _ = m.g_mul_scalar_(self.beta1).g_add_(&(&g * (1.0 - self.beta1)));
+                let _ = m
+                    .g_mul_scalar_(self.beta1)
+                    .g_add_(&(&g * (1.0 - self.beta1)));
                 let _ = v
                     .g_mul_scalar_(self.beta2)
                     .g_add_(&(&g * &g * (1.0 - self.beta2)));

@@ -31,7 +31,10 @@ fn farthest_points(xyz: &Tensor, m: i64) -> Tensor {
     let mut last = 0i64;
     for _ in 0..m {
         chosen.push(last);
-        let d = (xyz - xyz.get(last)).square().sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+        let d =
+            (xyz - xyz.get(last))
+                .square()
+                .sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
         dist = dist.minimum(&d);
         last = dist.argmax(0, false).int64_value(&[]);
     }
@@ -58,7 +61,12 @@ impl PointNetEncoder {
         Self {
             sa1: mlp(&(p / "sa1"), &[3, 32, 64]),
             sa2: mlp(&(p / "sa2"), &[3 + 64, 96, 128]),
-            project: nn::linear(p / "project", 64 + 128, POINT_FEATURE_DIM, Default::default()),
+            project: nn::linear(
+                p / "project",
+                64 + 128,
+                POINT_FEATURE_DIM,
+                Default::default(),
+            ),
         }
     }
 
@@ -67,8 +75,8 @@ impl PointNetEncoder {
         let n = cloud.size()[0];
         let xyz = if n > CLOUD_POINTS {
             // An even stride over the cloud: deterministic and spread out.
-            let idx = Tensor::arange(CLOUD_POINTS, (Kind::Int64, cloud.device())) * n / CLOUD_POINTS;
-            cloud.index_select(0, &idx)
+            let idx: Vec<i64> = (0..CLOUD_POINTS).map(|i| i * n / CLOUD_POINTS).collect();
+            cloud.index_select(0, &Tensor::from_slice(&idx).to_device(cloud.device()))
         } else {
             cloud.shallow_clone()
         };
@@ -87,7 +95,9 @@ impl PointNetEncoder {
                 .topk(k, 1, false, true)
                 .1;
             let flat = nn_idx.flatten(0, -1);
-            let rel = (points.index_select(0, &flat).view([*m.min(&centres.size()[0]), k, 3])
+            let rel = (points
+                .index_select(0, &flat)
+                .view([*m.min(&centres.size()[0]), k, 3])
                 - centres.unsqueeze(1))
                 / 0.1;
             let input = match &feats {

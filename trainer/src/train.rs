@@ -86,8 +86,8 @@ pub struct EpochLosses {
     pub step: i64,
     /// Mean training loss.
     pub train: f64,
-    /// Mean validation loss (NaN without validation tasks).
-    pub validation: f64,
+    /// Mean validation loss (None without validation tasks).
+    pub validation: Option<f64>,
     /// Named terms of the training loss.
     pub terms: Vec<(String, f64)>,
     /// Training samples per second this epoch.
@@ -154,9 +154,10 @@ fn write_curves(path: &Path, history: &[EpochLosses]) -> Result<()> {
     }
     csv.push('\n');
     for h in history {
+        let validation = h.validation.map_or(String::new(), |v| format!("{v:.6}"));
         csv.push_str(&format!(
-            "{},{},{:.6},{:.6},{:.1}",
-            h.epoch, h.step, h.train, h.validation, h.samples_per_s
+            "{},{},{:.6},{validation},{:.1}",
+            h.epoch, h.step, h.train, h.samples_per_s
         ));
         for (_, v) in &h.terms {
             csv.push_str(&format!(",{v:.6}"));
@@ -167,12 +168,7 @@ fn write_curves(path: &Path, history: &[EpochLosses]) -> Result<()> {
 }
 
 /// Resumes `meta` from `ck` if it exists and matches, else starts it.
-fn resume(
-    ck: &Checkpoint,
-    fresh: RunMeta,
-    vs: &VarStore,
-    adam: &mut Adam,
-) -> Result<RunMeta> {
+fn resume(ck: &Checkpoint, fresh: RunMeta, vs: &VarStore, adam: &mut Adam) -> Result<RunMeta> {
     if !ck.exists() {
         return Ok(fresh);
     }
@@ -187,11 +183,16 @@ fn resume(
     if !same {
         return Err(Error::Checkpoint {
             path: ck.meta.display().to_string(),
-            message: "it belongs to a run with other settings; use another --out or the same settings".into(),
+            message:
+                "it belongs to a run with other settings; use another --out or the same settings"
+                    .into(),
         });
     }
     ck.load_into(vs, &[], Some(adam))?;
-    tracing::info!(epochs = stored.history.len(), "resuming from the checkpoint");
+    tracing::info!(
+        epochs = stored.history.len(),
+        "resuming from the checkpoint"
+    );
     Ok(RunMeta {
         options: fresh.options,
         ..stored
@@ -200,7 +201,9 @@ fn resume(
 
 /// Estimated batches of a pass (for the progress bar).
 fn batches_estimate(dataset: &Dataset, samples: u64) -> u64 {
-    samples.div_ceil(dataset.config().batch_size.max(1) as u64).max(1)
+    samples
+        .div_ceil(dataset.config().batch_size.max(1) as u64)
+        .max(1)
 }
 
 /// Trains E_D / D_D on every depth image of the shards (bootstrap ones
@@ -236,7 +239,10 @@ pub fn train_autoencoder(
     let curves = out.join("losses.csv");
     let bundle = out.join(ENCODER_FILE);
     for epoch in meta.history.len() as u32..options.epochs {
-        let pb = progress(batches_estimate(&dataset, total_samples), &format!("autoencoder {}/{}", epoch + 1, options.epochs));
+        let pb = progress(
+            batches_estimate(&dataset, total_samples),
+            &format!("autoencoder {}/{}", epoch + 1, options.epochs),
+        );
         let start = Instant::now();
         let (mut sum, mut n, mut samples) = (0.0, 0u64, 0u64);
         for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::Any) {
@@ -253,9 +259,10 @@ pub fn train_autoencoder(
         }
         pb.finish_and_clear();
         let validation = tch::no_grad(|| {
-            mean_over(dataset.batches(u64::from(epoch), Split::Validation, Labels::Any), |b| {
-                ae.loss(&images_of(b, device)).double_value(&[])
-            })
+            mean_over(
+                dataset.batches(u64::from(epoch), Split::Validation, Labels::Any),
+                |b| ae.loss(&images_of(b, device)).double_value(&[]),
+            )
         });
         let row = EpochLosses {
             epoch: epoch + 1,
@@ -265,7 +272,12 @@ pub fn train_autoencoder(
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
         };
-        tracing::info!(epoch = row.epoch, train = row.train, validation = row.validation, "autoencoder epoch");
+        tracing::info!(
+            epoch = row.epoch,
+            train = row.train,
+            validation = row.validation,
+            "autoencoder epoch"
+        );
         meta.history.push(row);
         ck.save(&vs, Some(&adam), &meta)?;
         write_curves(&curves, &meta.history)?;
@@ -293,13 +305,16 @@ fn images_of(batch: &Batch, device: Device) -> Tensor {
     Tensor::cat(&[inputs.depth_after, inputs.depth_before], 0)
 }
 
-fn mean_over(batches: impl Iterator<Item = Batch>, mut f: impl FnMut(&Batch) -> f64) -> f64 {
+fn mean_over(
+    batches: impl Iterator<Item = Batch>,
+    mut f: impl FnMut(&Batch) -> f64,
+) -> Option<f64> {
     let (mut sum, mut n) = (0.0, 0usize);
     for b in batches {
         sum += f(&b);
         n += 1;
     }
-    if n == 0 { f64::NAN } else { sum / n as f64 }
+    (n > 0).then(|| sum / n as f64)
 }
 
 /// Loads an encoder bundle into a frozen tch encoder (its own VarStore).
@@ -319,7 +334,11 @@ pub fn load_encoder(bundle: &Path, device: Device) -> Result<(VarStore, Encoder)
                 message: format!("no tensor '{key}'"),
             })?;
             let shape: Vec<i64> = t.shape.iter().map(|&s| s as i64).collect();
-            var.copy_(&Tensor::from_slice(&t.values).view(shape.as_slice()).to_device(device));
+            var.copy_(
+                &Tensor::from_slice(&t.values)
+                    .view(shape.as_slice())
+                    .to_device(device),
+            );
         }
         Ok(())
     })?;
@@ -331,14 +350,19 @@ pub fn load_encoder(bundle: &Path, device: Device) -> Result<(VarStore, Encoder)
 /// E_D codes of each sample's image before (`[B, code]`) and after.
 pub fn codes(encoder: &Encoder, inputs: &Inputs) -> (Tensor, Tensor) {
     tch::no_grad(|| {
-        let before = encoder.forward(&inputs.depth_before).index_select(0, &inputs.task_index);
+        let before = encoder
+            .forward(&inputs.depth_before)
+            .index_select(0, &inputs.task_index);
         let after = encoder.forward(&inputs.depth_after);
         (before, after)
     })
 }
 
 fn term_rows(terms: &[(&str, f64)], n: f64) -> Vec<(String, f64)> {
-    terms.iter().map(|(k, v)| ((*k).to_string(), v / n)).collect()
+    terms
+        .iter()
+        .map(|(k, v)| ((*k).to_string(), v / n))
+        .collect()
 }
 
 /// Trains the ActAIM model on the labeled interactions of the shards with a
@@ -389,10 +413,20 @@ pub fn train_actaim(
     let curves = out.join(format!("{name}_losses.csv"));
     let estimate = batches_estimate(&dataset, dataset.shards().len() as u64 * 16);
     for epoch in meta.history.len() as u32..options.epochs {
-        let pb = progress(estimate, &format!("{name} {}/{}", epoch + 1, options.epochs));
+        let pb = progress(
+            estimate,
+            &format!("{name} {}/{}", epoch + 1, options.epochs),
+        );
         let start = Instant::now();
         let (mut sum, mut n, mut samples) = (0.0, 0usize, 0usize);
-        let mut terms = [("q", 0.0), ("q_point", 0.0), ("policy", 0.0), ("kl", 0.0), ("recon", 0.0), ("accuracy", 0.0)];
+        let mut terms = [
+            ("q", 0.0),
+            ("q_point", 0.0),
+            ("policy", 0.0),
+            ("kl", 0.0),
+            ("recon", 0.0),
+            ("accuracy", 0.0),
+        ];
         for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
             let inputs = Inputs::of_batch(&batch, device);
             let (e0, e1) = codes(&encoder, &inputs);
@@ -403,7 +437,10 @@ pub fn train_actaim(
             sum += l.total.double_value(&[]);
             n += 1;
             samples += batch.len();
-            for (t, v) in terms.iter_mut().zip([l.q, l.q_point, l.policy, l.kl, l.recon, l.accuracy]) {
+            for (t, v) in terms
+                .iter_mut()
+                .zip([l.q, l.q_point, l.policy, l.kl, l.recon, l.accuracy])
+            {
                 t.1 += v;
             }
             pb.inc(1);
@@ -425,11 +462,17 @@ pub fn train_actaim(
             )));
         }
         let validation = tch::no_grad(|| {
-            mean_over(dataset.batches(u64::from(epoch), Split::Validation, Labels::LabeledOnly), |b| {
-                let inputs = Inputs::of_batch(b, device);
-                let (e0, e1) = codes(&encoder, &inputs);
-                model.losses(&inputs, &e0, &e1, None, false).total.double_value(&[])
-            })
+            mean_over(
+                dataset.batches(u64::from(epoch), Split::Validation, Labels::LabeledOnly),
+                |b| {
+                    let inputs = Inputs::of_batch(b, device);
+                    let (e0, e1) = codes(&encoder, &inputs);
+                    model
+                        .losses(&inputs, &e0, &e1, None, false)
+                        .total
+                        .double_value(&[])
+                },
+            )
         });
         let row = EpochLosses {
             epoch: epoch + 1,
@@ -439,7 +482,12 @@ pub fn train_actaim(
             terms: term_rows(&terms, n as f64),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
         };
-        tracing::info!(epoch = row.epoch, train = row.train, validation = row.validation, "{name} epoch");
+        tracing::info!(
+            epoch = row.epoch,
+            train = row.train,
+            validation = row.validation,
+            "{name} epoch"
+        );
         meta.history.push(row);
         ck.save(&vs, Some(&adam), &meta)?;
         write_curves(&curves, &meta.history)?;
@@ -491,7 +539,10 @@ pub fn load_model(checkpoint: &Path, device: DeviceChoice) -> Result<LoadedModel
     let (encoder_vs, encoder) = load_encoder(&dir.join(ENCODER_FILE), device)?;
     let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
-    let has_goal = ck.read_tensors()?.keys().any(|k| k.starts_with(paths::GOAL));
+    let has_goal = ck
+        .read_tensors()?
+        .keys()
+        .any(|k| k.starts_with(paths::GOAL));
     let goal = has_goal.then(|| GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim));
     ck.load_into(&vs, &[], None)?;
     Ok(LoadedModel {
@@ -522,16 +573,23 @@ pub fn train_goal(
     let dir = checkpoint.parent().unwrap_or(Path::new("."));
     let base: RunMeta = Checkpoint::new(
         dir,
-        checkpoint.file_stem().and_then(|s| s.to_str()).unwrap_or("actaim"),
+        checkpoint
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("actaim"),
     )
     .read_meta()?;
-    let config = base.model.clone().ok_or_else(|| Error::Config(format!(
-        "{}: not an ActAIM model's checkpoint",
-        checkpoint.display()
-    )))?;
+    let config = base.model.clone().ok_or_else(|| {
+        Error::Config(format!(
+            "{}: not an ActAIM model's checkpoint",
+            checkpoint.display()
+        ))
+    })?;
     let (_enc_vs, encoder) = load_encoder(&dir.join(ENCODER_FILE), device)?;
     let local_bundle = out.join(ENCODER_FILE);
-    if std::fs::canonicalize(dir.join(ENCODER_FILE)).ok() != std::fs::canonicalize(&local_bundle).ok() {
+    if std::fs::canonicalize(dir.join(ENCODER_FILE)).ok()
+        != std::fs::canonicalize(&local_bundle).ok()
+    {
         std::fs::copy(dir.join(ENCODER_FILE), &local_bundle).map_err(io(&local_bundle))?;
     }
     let vs = VarStore::new(device);
@@ -539,7 +597,10 @@ pub fn train_goal(
     let goal = GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim);
     let base_ck = Checkpoint::new(
         dir,
-        checkpoint.file_stem().and_then(|s| s.to_str()).unwrap_or("actaim"),
+        checkpoint
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("actaim"),
     );
     // Everything but the goal net comes from the trained model, frozen.
     let frozen = ["modes", "triplane", "pointnet", "q", "policy"];
@@ -557,7 +618,10 @@ pub fn train_goal(
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
     let curves = out.join("goal_losses.csv");
     for epoch in meta.history.len() as u32..options.epochs {
-        let pb = progress(batches_estimate(&dataset, dataset.shards().len() as u64 * 16), &format!("goal {}/{}", epoch + 1, options.epochs));
+        let pb = progress(
+            batches_estimate(&dataset, dataset.shards().len() as u64 * 16),
+            &format!("goal {}/{}", epoch + 1, options.epochs),
+        );
         let start = Instant::now();
         let (mut sum, mut n, mut samples) = (0.0, 0usize, 0usize);
         for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
@@ -583,7 +647,7 @@ pub fn train_goal(
             epoch: epoch + 1,
             step: adam.step,
             train: sum / n as f64,
-            validation: f64::NAN,
+            validation: None,
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
         };

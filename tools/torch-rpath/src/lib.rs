@@ -27,8 +27,7 @@ pub fn emit(repo_root: &Path) {
         let ok = Command::new(&script).status().is_ok_and(|s| s.success());
         assert!(ok, "{} failed", script.display());
     }
-    let lib = std::fs::canonicalize(&lib)
-        .unwrap_or_else(|e| panic!("libtorch lib dir {lib}: {e}"));
+    let lib = std::fs::canonicalize(&lib).unwrap_or_else(|e| panic!("libtorch lib dir {lib}: {e}"));
     println!(
         "cargo:rerun-if-changed={}",
         lib.join("libtorch_cpu.so").display()

@@ -1,0 +1,221 @@
+//! Each loss falls on a tiny real dataset; checkpoints round-trip exactly;
+//! the tch encoder and the workers' pure-Rust one agree; a corrupt shard is
+//! skipped with a warning that names it.
+
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::path::Path;
+
+use actaim_encoder::{DepthEncoder, EncoderDescription};
+use actaim_trainer::autoencoder::Encoder;
+use actaim_trainer::checkpoint::Checkpoint;
+use actaim_trainer::data::{Dataset, Labels, LoaderConfig, Split};
+use actaim_trainer::device::DeviceChoice;
+use actaim_trainer::model::Backbone;
+use actaim_trainer::optim::Adam;
+use actaim_trainer::train::{
+    RunSummary, TrainOptions, load_encoder, train_actaim, train_autoencoder, train_goal,
+};
+use tch::nn::VarStore;
+use tch::{Device, Kind, Tensor};
+
+fn quick(epochs: u32, batch: usize, lr: f64) -> TrainOptions {
+    TrainOptions {
+        epochs,
+        lr,
+        batch_size: batch,
+        validation_every: 0,
+        ..TrainOptions::autoencoder()
+    }
+}
+
+fn first_and_last(s: &RunSummary) -> (f64, f64) {
+    let csv = std::fs::read_to_string(&s.curves).unwrap();
+    let rows: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    (rows[0], *rows.last().unwrap())
+}
+
+fn encoder_file(dir: &Path) -> std::path::PathBuf {
+    let p = dir.join("random-encoder.safetensors");
+    std::fs::write(&p, common::random_encoder_bundle()).unwrap();
+    p
+}
+
+#[test]
+fn the_autoencoder_loss_falls_and_its_bundle_loads_in_the_workers_encoder() {
+    let out = tempfile::tempdir().unwrap();
+    let s = train_autoencoder(
+        common::tiny_shards(),
+        out.path(),
+        &quick(3, 16, 1e-3),
+        128,
+        DeviceChoice::Cpu,
+    )
+    .unwrap();
+    let (first, last) = first_and_last(&s);
+    assert!(last < first, "reconstruction loss {first} -> {last}");
+    let bundle = std::fs::read(&s.encoder).unwrap();
+    let enc = DepthEncoder::from_bytes(&bundle).unwrap();
+    assert_eq!(enc.code_dim(), 128);
+    // Rerun with more epochs: resumes after the 3 done.
+    let s2 = train_autoencoder(
+        common::tiny_shards(),
+        out.path(),
+        &quick(4, 16, 1e-3),
+        128,
+        DeviceChoice::Cpu,
+    )
+    .unwrap();
+    assert_eq!(s2.epochs, 4);
+}
+
+#[test]
+fn the_actaim_losses_fall_for_both_backbones_and_the_goal_net_trains() {
+    let dir = tempfile::tempdir().unwrap();
+    let enc = encoder_file(dir.path());
+    for (backbone, name) in [(Backbone::TriPlane, "tri"), (Backbone::PointNet, "pn2")] {
+        let out = dir.path().join(name);
+        let s = train_actaim(
+            common::tiny_shards(),
+            &enc,
+            &out,
+            &quick(4, 32, 1e-3),
+            backbone,
+            DeviceChoice::Cpu,
+        )
+        .unwrap();
+        let (first, last) = first_and_last(&s);
+        assert!(last < first, "{backbone:?}: total loss {first} -> {last}");
+        if backbone == Backbone::TriPlane {
+            let g = train_goal(
+                &s.checkpoint,
+                common::tiny_shards(),
+                &dir.path().join("goal"),
+                &quick(3, 32, 1e-3),
+                DeviceChoice::Cpu,
+            )
+            .unwrap();
+            let (first, last) = first_and_last(&g);
+            assert!(last < first, "goal loss {first} -> {last}");
+        }
+    }
+}
+
+#[test]
+fn a_checkpoint_round_trips_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    tch::manual_seed(3);
+    let vs = VarStore::new(Device::Cpu);
+    let d = EncoderDescription::default_for(128, 128).unwrap();
+    let _enc = Encoder::new(&(vs.root() / "encoder"), &d);
+    let mut adam = Adam::new(&vs, 1e-3, &[]);
+    let x = Tensor::rand([2, 1, 128, 128], (Kind::Float, Device::Cpu));
+    let loss = _enc.forward(&x).sum(Kind::Float);
+    loss.backward();
+    adam.step();
+    let ck = Checkpoint::new(dir.path(), "c");
+    ck.save(&vs, Some(&adam), &serde_json::json!({"k": 1}))
+        .unwrap();
+    let vs2 = VarStore::new(Device::Cpu);
+    let _enc2 = Encoder::new(&(vs2.root() / "encoder"), &d);
+    let mut adam2 = Adam::new(&vs2, 1e-3, &[]);
+    ck.load_into(&vs2, &[], Some(&mut adam2)).unwrap();
+    let a = vs.variables();
+    let b = vs2.variables();
+    assert_eq!(a.len(), b.len());
+    for (name, t) in &a {
+        assert!(t.equal(&b[name]), "{name} differs");
+    }
+    let (sa, sb) = (adam.state(), adam2.state());
+    assert_eq!(sa.len(), sb.len());
+    for ((na, ta), (nb, tb)) in sa.iter().zip(&sb) {
+        assert_eq!(na, nb);
+        assert!(ta.equal(tb), "{na} differs");
+    }
+    let m: serde_json::Value = ck.read_meta().unwrap();
+    assert_eq!(m["k"], 1);
+}
+
+#[test]
+fn the_tch_encoder_and_the_workers_pure_rust_encoder_give_the_same_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let bundle = encoder_file(dir.path());
+    let (_vs, tch_enc) = load_encoder(&bundle, Device::Cpu).unwrap();
+    let rust_enc = DepthEncoder::from_bytes(&std::fs::read(&bundle).unwrap()).unwrap();
+    let input = rust_enc.description().input.clone();
+    let ds = Dataset::open(common::tiny_shards(), input, LoaderConfig::default()).unwrap();
+    let samples = ds.samples(Split::All, Labels::Any);
+    let images: Vec<f32> = samples
+        .iter()
+        .take(6)
+        .flat_map(|s| s.depth_after.iter().copied())
+        .collect();
+    let n = images.len() / (128 * 128);
+    let from_rust = rust_enc.encode_normalized(&images, n).unwrap();
+    let from_tch = tch_enc.forward(&Tensor::from_slice(&images).view([n as i64, 1, 128, 128]));
+    let from_tch: Vec<Vec<f32>> = Vec::<Vec<f32>>::try_from(from_tch).unwrap();
+    let mut worst = 0f32;
+    for (a, b) in from_rust.iter().zip(&from_tch) {
+        for (x, y) in a.iter().zip(b) {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    assert!(worst < 1e-4, "max abs difference {worst}");
+}
+
+#[test]
+fn a_corrupt_shard_is_skipped_with_a_warning_that_names_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = actaim_shards::committed_shards(common::tiny_shards()).unwrap();
+    let good = &src[0];
+    std::fs::copy(good, dir.path().join("good.mcap")).unwrap();
+    let bytes = std::fs::read(&src[1]).unwrap();
+    std::fs::write(dir.path().join("cut.mcap"), &bytes[..bytes.len() / 2]).unwrap();
+    std::fs::write(dir.path().join("junk.mcap"), b"not an mcap file at all").unwrap();
+    let input = EncoderDescription::default_for(128, 128).unwrap().input;
+    let (ds, logs) = capture(|| Dataset::open(dir.path(), input, LoaderConfig::default()));
+    let ds = ds.unwrap();
+    let samples = ds.samples(Split::All, Labels::Any);
+    let expected = actaim_shards::ShardReader::open(good)
+        .unwrap()
+        .interaction_count();
+    assert!(
+        samples.len() as u64 >= expected,
+        "the good shard is read in full"
+    );
+    assert!(
+        logs.contains("junk.mcap"),
+        "warning names the junk shard: {logs}"
+    );
+}
+
+/// Runs `f` with a tracing subscriber that records what it logs.
+fn capture<T>(f: impl FnOnce() -> T) -> (T, String) {
+    use std::sync::{Arc, Mutex};
+    #[derive(Clone, Default)]
+    struct Buf(Arc<Mutex<Vec<u8>>>);
+    impl std::io::Write for Buf {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let buf = Buf::default();
+    let writer = buf.clone();
+    let subscriber = tracing_subscriber::fmt()
+        .with_writer(move || writer.clone())
+        .with_ansi(false)
+        .finish();
+    let out = tracing::subscriber::with_default(subscriber, f);
+    let text = String::from_utf8(buf.0.lock().unwrap().clone()).unwrap();
+    (out, text)
+}
