@@ -10,6 +10,7 @@ mod select;
 mod shards;
 mod sheet;
 mod token;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -40,6 +41,10 @@ enum Command {
     /// Inspect and recover MCAP shards.
     #[command(subcommand)]
     Shards(shards::ShardsCommand),
+    /// Train the depth autoencoder, the ActAIM model or its goal-conditional
+    /// fine-tuning from committed shards.
+    #[command(subcommand)]
+    Train(train::TrainCommand),
     /// Measure the hot paths on one core.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -55,6 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Worker(a) => collect::worker(a),
         Command::Collect(a) => collect::collect(a),
         Command::Shards(c) => shards::run(c),
+        Command::Train(c) => train::run(c),
         Command::Bench(c) => bench::run(c),
     }
 }

@@ -5,7 +5,7 @@
 //! policy pi(R, F | p, v_p, z).
 //!
 //! Loss (public code): BCE(Q, y) + BCE(Q_p, y_p) + 5 (rotation + F) y +
-//! CVAE (KL + reconstruction), with y_p = max over N = 100 random (R, F) of
+//! 0.05 CVAE (KL + reconstruction), with y_p = max over N = 100 random (R, F) of
 //! Q at that point.
 
 use std::sync::Arc;
@@ -23,6 +23,9 @@ pub const LATENT_DIM: i64 = 64;
 pub const QP_SAMPLES: i64 = 100;
 /// The policy loss weight (public code: 5).
 pub const POLICY_WEIGHT: f64 = 5.0;
+/// The CVAE's weight: its KL and reconstruction are sums over 64 and 128
+/// dimensions, so unweighted they would drown the critics' BCE terms.
+pub const CVAE_WEIGHT: f64 = 0.05;
 
 /// Which point features the heads see.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -387,7 +390,8 @@ impl ActAim {
         let positives = y.sum(Kind::Float).clamp_min(1.0);
         let per_sample: Tensor = (rot + dir) * y;
         let policy_loss = per_sample.sum(Kind::Float) / positives;
-        let total = &q_loss + &qp_loss + &policy_loss * POLICY_WEIGHT + &kl + &recon;
+        let total =
+            &q_loss + &qp_loss + &policy_loss * POLICY_WEIGHT + (&kl + &recon) * CVAE_WEIGHT;
         let accuracy = q
             .ge(0.0)
             .to_kind(Kind::Float)

@@ -1,0 +1,250 @@
+//! `actaim train autoencoder|actaim|goal`: the learner's three runs over
+//! committed shards, each resumable in its output folder, with progress
+//! bars, loss curves (CSV and PNG) and a summary table at the end.
+
+use std::path::{Path, PathBuf};
+
+use actaim_proto::v1 as pb;
+use actaim_trainer::device::DeviceChoice;
+use actaim_trainer::model::Backbone;
+use actaim_trainer::train::{
+    RunSummary, TrainOptions, train_actaim, train_autoencoder, train_goal,
+};
+use anyhow::Context;
+use clap::{Args, Subcommand};
+
+use super::token::TokenArgs;
+
+/// The runs.
+#[derive(Subcommand, Debug)]
+pub enum TrainCommand {
+    /// The depth autoencoder E_D / D_D, on every depth image of the shards;
+    /// writes OUT/encoder.safetensors and can publish it to a coordinator.
+    Autoencoder(AutoencoderArgs),
+    /// The ActAIM model on the labeled interactions, with a frozen encoder.
+    Actaim(ActaimArgs),
+    /// Goal-conditional fine-tuning of a trained ActAIM model.
+    Goal(GoalArgs),
+}
+
+/// Settings every run takes.
+#[derive(Args, Debug, Clone)]
+pub struct Common {
+    /// Passes over the training tasks (default: the run's own).
+    #[arg(long)]
+    epochs: Option<u32>,
+    /// Adam's learning rate (default: the run's own).
+    #[arg(long)]
+    lr: Option<f64>,
+    /// Samples per batch (default: the run's own).
+    #[arg(long)]
+    batch_size: Option<usize>,
+    /// Seeds weights, shuffling and sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// cpu, cuda or auto.
+    #[arg(long, default_value = "cpu")]
+    device: DeviceChoice,
+}
+
+impl Common {
+    fn options(&self, mut base: TrainOptions) -> TrainOptions {
+        if let Some(e) = self.epochs {
+            base.epochs = e;
+        }
+        if let Some(lr) = self.lr {
+            base.lr = lr;
+        }
+        if let Some(b) = self.batch_size {
+            base.batch_size = b;
+        }
+        base.seed = self.seed;
+        base
+    }
+}
+
+/// `actaim train autoencoder`.
+#[derive(Args, Debug)]
+pub struct AutoencoderArgs {
+    /// Folder of committed shards.
+    #[arg(long)]
+    shards: PathBuf,
+    /// Run folder (checkpoint, curves, encoder bundle).
+    #[arg(long)]
+    out: PathBuf,
+    /// Publish the trained encoder to this coordinator, e.g. http://127.0.0.1:50051.
+    #[arg(long)]
+    publish: Option<String>,
+    #[command(flatten)]
+    token: TokenArgs,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// `actaim train actaim`.
+#[derive(Args, Debug)]
+pub struct ActaimArgs {
+    /// Folder of committed shards.
+    #[arg(long)]
+    shards: PathBuf,
+    /// The encoder bundle (an autoencoder run's encoder.safetensors).
+    #[arg(long)]
+    encoder: PathBuf,
+    /// Run folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// The ActAIM-PN++ ablation: PointNet++ point features.
+    #[arg(long)]
+    pointnet: bool,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// `actaim train goal`.
+#[derive(Args, Debug)]
+pub struct GoalArgs {
+    /// A trained model's checkpoint (`actaim.safetensors` of its run folder).
+    #[arg(long)]
+    checkpoint: PathBuf,
+    /// Folder of committed shards.
+    #[arg(long)]
+    shards: PathBuf,
+    /// Run folder.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// Runs a training command.
+pub fn run(c: TrainCommand) -> anyhow::Result<()> {
+    let summary = match c {
+        TrainCommand::Autoencoder(a) => {
+            let options = a.common.options(TrainOptions::autoencoder());
+            let s = train_autoencoder(&a.shards, &a.out, &options, 128, a.common.device)?;
+            if let Some(url) = &a.publish {
+                let version = publish(url, a.token.token()?, &s.encoder)?;
+                println!(
+                    "published {} to {url} as encoder version {version}",
+                    s.encoder.display()
+                );
+            }
+            s
+        }
+        TrainCommand::Actaim(a) => {
+            let options = a.common.options(TrainOptions::actaim());
+            let backbone = if a.pointnet {
+                Backbone::PointNet
+            } else {
+                Backbone::TriPlane
+            };
+            train_actaim(
+                &a.shards,
+                &a.encoder,
+                &a.out,
+                &options,
+                backbone,
+                a.common.device,
+            )?
+        }
+        TrainCommand::Goal(a) => {
+            let options = a.common.options(TrainOptions {
+                epochs: 4,
+                ..TrainOptions::actaim()
+            });
+            train_goal(&a.checkpoint, &a.shards, &a.out, &options, a.common.device)?
+        }
+    };
+    let png = plot_curves(&summary)?;
+    print_summary(&summary, &png);
+    Ok(())
+}
+
+fn plot_curves(s: &RunSummary) -> anyhow::Result<PathBuf> {
+    let csv = std::fs::read_to_string(&s.curves)
+        .with_context(|| format!("reading {}", s.curves.display()))?;
+    let mut header = csv.lines().next().unwrap_or_default().split(',');
+    let _ = header.next();
+    let mut train = Vec::new();
+    let mut validation = Vec::new();
+    for line in csv.lines().skip(1) {
+        let cols: Vec<&str> = line.split(',').collect();
+        let (Some(e), Some(t)) = (cols.first(), cols.get(2)) else {
+            continue;
+        };
+        let epoch: f64 = e.parse().unwrap_or(0.0);
+        if let Ok(v) = t.parse() {
+            train.push((epoch, v));
+        }
+        if let Some(Ok(v)) = cols.get(3).map(|x| x.parse()) {
+            validation.push((epoch, v));
+        }
+    }
+    let png = s.curves.with_extension("png");
+    let mut series = vec![actaim_plots::Series {
+        name: "train".into(),
+        points: train,
+    }];
+    if !validation.is_empty() {
+        series.push(actaim_plots::Series {
+            name: "validation".into(),
+            points: validation,
+        });
+    }
+    actaim_plots::line_chart(&png, &format!("{} loss", s.kind), "epoch", "loss", &series)?;
+    Ok(png)
+}
+
+fn print_summary(s: &RunSummary, png: &Path) {
+    let mut t = comfy_table::Table::new();
+    t.load_preset(comfy_table::presets::UTF8_FULL_CONDENSED);
+    t.set_header([
+        "run",
+        "epochs",
+        "train loss",
+        "validation loss",
+        "samples / s",
+    ]);
+    let last = s.last.clone().unwrap_or_default();
+    t.add_row([
+        s.kind.clone(),
+        s.epochs.to_string(),
+        format!("{:.5}", last.train),
+        last.validation.map_or("-".into(), |v| format!("{v:.5}")),
+        format!("{:.0}", last.samples_per_s),
+    ]);
+    println!("{t}");
+    for (name, v) in &last.terms {
+        println!("  {name}: {v:.4}");
+    }
+    println!(
+        "checkpoint {}\nencoder {}\ncurves {} and {}",
+        s.checkpoint.display(),
+        s.encoder.display(),
+        s.curves.display(),
+        png.display()
+    );
+}
+
+/// Streams an encoder bundle to a coordinator; returns its version.
+fn publish(url: &str, token: Option<String>, bundle: &Path) -> anyhow::Result<u32> {
+    let bytes = std::fs::read(bundle).with_context(|| format!("reading {}", bundle.display()))?;
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    rt.block_on(async {
+        let mut client = actaim_worker::client::connect(url, token.as_deref())?;
+        let chunks: Vec<pb::EncoderChunk> = bytes
+            .chunks(1 << 20)
+            .map(|c| pb::EncoderChunk {
+                version: 0,
+                data: c.to_vec(),
+            })
+            .collect();
+        let r = client
+            .publish_encoder(tokio_stream::iter(chunks))
+            .await
+            .with_context(|| format!("publishing to {url}"))?;
+        anyhow::Ok(r.into_inner().version)
+    })
+}
