@@ -249,7 +249,7 @@ impl Dataset {
         order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
         let chunk = self.config.threads.max(1);
         let (tx, rx) = sync_channel::<Vec<Sample>>(2);
-        let input = self.input.clone();
+        let input = self.input;
         let validation = Arc::clone(&self.validation_tasks);
         let threads = self.config.threads.max(1);
         std::thread::spawn(move || {

@@ -222,7 +222,7 @@ pub fn train_autoencoder(
     let device = device.device()?;
     tch::manual_seed(options.seed as i64);
     let description = EncoderDescription::default_for(image_side, image_side)?;
-    let dataset = Dataset::open(shards, description.input.clone(), options.loader())?;
+    let dataset = Dataset::open(shards, description.input, options.loader())?;
     let vs = VarStore::new(device);
     let ae = AutoEncoder::new(&vs.root(), &description)?;
     let mut adam = Adam::new(&vs, options.lr, &[]);
@@ -388,7 +388,7 @@ pub fn train_actaim(
     if std::fs::canonicalize(encoder_bundle).ok() != std::fs::canonicalize(&local_bundle).ok() {
         std::fs::copy(encoder_bundle, &local_bundle).map_err(io(&local_bundle))?;
     }
-    let dataset = Dataset::open(shards, description.input.clone(), options.loader())?;
+    let dataset = Dataset::open(shards, description.input, options.loader())?;
     let config = ModelConfig {
         backbone,
         code_dim: description.code_dim as i64,
@@ -606,7 +606,7 @@ pub fn train_goal(
     let frozen = ["modes", "triplane", "pointnet", "q", "policy"];
     base_ck.load_into(&vs, &frozen, None)?;
     let mut adam = Adam::new(&vs, options.lr, &frozen);
-    let dataset = Dataset::open(shards, base.encoder.input.clone(), options.loader())?;
+    let dataset = Dataset::open(shards, base.encoder.input, options.loader())?;
     let ck = Checkpoint::new(out, "goal");
     let fresh = RunMeta {
         kind: "goal".into(),

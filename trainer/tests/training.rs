@@ -148,7 +148,7 @@ fn the_tch_encoder_and_the_workers_pure_rust_encoder_give_the_same_code() {
     let bundle = encoder_file(dir.path());
     let (_vs, tch_enc) = load_encoder(&bundle, Device::Cpu).unwrap();
     let rust_enc = DepthEncoder::from_bytes(&std::fs::read(&bundle).unwrap()).unwrap();
-    let input = rust_enc.description().input.clone();
+    let input = rust_enc.description().input;
     let ds = Dataset::open(common::tiny_shards(), input, LoaderConfig::default()).unwrap();
     let samples = ds.samples(Split::All, Labels::Any);
     let images: Vec<f32> = samples
