@@ -14,6 +14,16 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Training samples/s (autoencoder, ActAIM), the same step in PyTorch,
+    /// and the data loader's rate.
+    Train {
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Shards to load (default: collect the bench campaign first).
+        #[arg(long)]
+        shards: Option<std::path::PathBuf>,
+    },
     /// Episodes, depth images and TSDF fusion per second on one core.
     Sim {
         /// One JSON object instead of the table.
@@ -27,6 +37,53 @@ pub enum BenchCommand {
 
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
+        BenchCommand::Train { json, shards } => {
+            let tmp = tempfile::tempdir()?;
+            let shards = match shards {
+                Some(s) => s,
+                None => super::bench_collect::collect_shards(tmp.path())?,
+            };
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+            let r = actaim_trainer::bench::run(&shards, root)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+                return Ok(());
+            }
+            let mut t = Table::new();
+            t.load_preset(UTF8_FULL_CONDENSED);
+            t.set_header(["measure (CPU)", "value", "target"]);
+            t.add_row([
+                "autoencoder training samples / s (batch 16)".to_string(),
+                format!("{:.0}", r.ae_samples_per_s),
+                "-".into(),
+            ]);
+            t.add_row([
+                "same step in eager PyTorch, samples / s".to_string(),
+                format!("{:.0}", r.pytorch_ae_samples_per_s),
+                "-".into(),
+            ]);
+            t.add_row([
+                "tch time / PyTorch time".to_string(),
+                format!("{:.2}", r.tch_vs_pytorch_ratio),
+                "<= 1.1".into(),
+            ]);
+            t.add_row([
+                "ActAIM training samples / s (batch 64)".to_string(),
+                format!("{:.0}", r.actaim_samples_per_s),
+                "-".into(),
+            ]);
+            t.add_row([
+                "loader samples / s (decode, shuffle, batch)".to_string(),
+                format!(
+                    "{:.0} (x{:.1} the faster step)",
+                    r.loader_samples_per_s, r.loader_headroom
+                ),
+                ">= 10x".into(),
+            ]);
+            println!("{t}");
+            println!("libtorch threads: {}", r.threads);
+            Ok(())
+        }
         BenchCommand::Collect { json } => {
             let r = super::bench_collect::run()?;
             if json {

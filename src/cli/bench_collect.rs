@@ -55,6 +55,17 @@ fn random_encoder_bytes() -> anyhow::Result<Vec<u8>> {
     Ok(actaim_encoder::DepthEncoder::random(d, 0)?.to_bytes()?)
 }
 
+/// Collects the bench campaign with two worker processes into
+/// `dir/shards` (real shards for the trainer's bench).
+pub fn collect_shards(dir: &Path) -> anyhow::Result<std::path::PathBuf> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    end_to_end(&rt, dir, 2)?;
+    Ok(dir.join("shards"))
+}
+
 /// One end-to-end run with `workers` single-threaded worker processes;
 /// returns (interactions, seconds).
 fn end_to_end(

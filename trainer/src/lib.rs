@@ -16,8 +16,10 @@
 //! - [`optim`]: Adam with checkpointable state; [`checkpoint`]: files.
 //! - [`train`]: the three runs, with resume, curves and summaries.
 //! - [`device`]: `--device cpu|cuda|auto`.
+//! - [`bench`]: `actaim bench train`.
 
 pub mod autoencoder;
+pub mod bench;
 pub mod checkpoint;
 pub mod data;
 pub mod device;

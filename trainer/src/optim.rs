@@ -59,21 +59,26 @@ impl Adam {
         let t = self.step as f64;
         let bias1 = 1.0 - self.beta1.powf(t);
         let bias2 = 1.0 - self.beta2.powf(t);
+        let step_size = self.lr / bias1;
+        let bias2_sqrt = bias2.sqrt();
         tch::no_grad(|| {
             for (_, p, m, v) in &mut self.params {
                 let g = p.grad();
                 if !g.defined() {
                     continue;
                 }
-                let _ = m
-                    .g_mul_scalar_(self.beta1)
-                    .g_add_(&(&g * (1.0 - self.beta1)));
-                let _ = v
-                    .g_mul_scalar_(self.beta2)
-                    .g_add_(&(&g * &g * (1.0 - self.beta2)));
-                let denom = (&*v / bias2).sqrt() + self.eps;
-                let update = (&*m / bias1) / denom * self.lr;
-                let _ = p.g_sub_(&update);
+                // In place and without temporaries but `denom`, as libtorch's
+                // Adam: m <- lerp(m, g, 1 - b1); v <- b2 v + (1 - b2) g^2;
+                // p <- p - lr/b1c * m / (sqrt(v)/sqrt(b2c) + eps).
+                let _ = m.lerp_(&g, 1.0 - self.beta1);
+                let _ = v.g_mul_scalar_(self.beta2 / (1.0 - self.beta2));
+                let _ = v.addcmul_(&g, &g);
+                let _ = v.g_mul_scalar_(1.0 - self.beta2);
+                let mut denom = v.sqrt();
+                let _ = denom.g_div_scalar_(bias2_sqrt);
+                let _ = denom.g_add_scalar_(self.eps);
+                let _ = denom.g_div_scalar_(-step_size);
+                let _ = p.addcdiv_(m, &denom);
             }
         });
     }
