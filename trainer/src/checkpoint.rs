@@ -32,6 +32,27 @@ impl Checkpoint {
         }
     }
 
+    /// The checkpoint whose tensors file is `path` (`<dir>/<name>.safetensors`).
+    ///
+    /// # Errors
+    /// [`Error::Checkpoint`] if `path` has no usable file name.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .ok_or_else(|| Error::Checkpoint {
+                path: path.display().to_string(),
+                message: "not a checkpoint file name".into(),
+            })?;
+        Ok(Self::new(dir, name))
+    }
+
+    /// The folder it is in.
+    pub fn dir(&self) -> &Path {
+        self.tensors.parent().unwrap_or(Path::new("."))
+    }
+
     /// Whether both files exist.
     pub fn exists(&self) -> bool {
         self.tensors.exists() && self.meta.exists()

@@ -167,6 +167,7 @@ pub struct Dataset {
     shards: Vec<PathBuf>,
     validation_tasks: Arc<BTreeSet<String>>,
     tasks: Vec<String>,
+    interactions: u64,
     input: InputSpec,
     config: LoaderConfig,
 }
@@ -183,9 +184,11 @@ impl Dataset {
             committed_shards(dir).map_err(|e| Error::Data(format!("{}: {e}", dir.display())))?;
         let mut shards = Vec::new();
         let mut tasks = BTreeSet::new();
+        let mut interactions = 0;
         for path in listed {
             match ShardReader::open(&path).and_then(|r| r.tasks()) {
                 Ok(summaries) => {
+                    interactions += summaries.iter().map(|t| t.interactions).sum::<u64>();
                     tasks.extend(summaries.into_iter().map(|t| t.task_id));
                     shards.push(path);
                 }
@@ -216,6 +219,7 @@ impl Dataset {
             shards,
             validation_tasks: Arc::new(validation_tasks),
             tasks,
+            interactions,
             input,
             config,
         })
@@ -229,6 +233,12 @@ impl Dataset {
     /// Every task id, sorted.
     pub fn tasks(&self) -> &[String] {
         &self.tasks
+    }
+
+    /// Interactions in the shards, by their indexes (all tasks, labeled or
+    /// not).
+    pub fn interactions(&self) -> u64 {
+        self.interactions
     }
 
     /// The held-out task ids.

@@ -10,7 +10,7 @@ use actaim_encoder::{DepthEncoder, EncoderDescription};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tch::nn::VarStore;
-use tch::{Device, Kind, Tensor};
+use tch::{Device, Tensor};
 
 use crate::autoencoder::{AutoEncoder, ENCODER_PATH, Encoder};
 use crate::checkpoint::Checkpoint;
@@ -199,11 +199,55 @@ fn resume(ck: &Checkpoint, fresh: RunMeta, vs: &VarStore, adam: &mut Adam) -> Re
     })
 }
 
-/// Estimated batches of a pass (for the progress bar).
-fn batches_estimate(dataset: &Dataset, samples: u64) -> u64 {
-    samples
+/// Batches of a pass over every interaction (the progress bar's length;
+/// a split or a label filter makes the pass shorter).
+fn batches_estimate(dataset: &Dataset) -> u64 {
+    dataset
+        .interactions()
         .div_ceil(dataset.config().batch_size.max(1) as u64)
         .max(1)
+}
+
+/// Copies the encoder bundle `from` into the run folder `out` (so that a
+/// run folder is self-contained); returns the copy.
+fn copy_bundle(from: &Path, out: &Path) -> Result<PathBuf> {
+    let to = out.join(ENCODER_FILE);
+    if std::fs::canonicalize(from).ok() != std::fs::canonicalize(&to).ok() {
+        std::fs::copy(from, &to).map_err(io(&to))?;
+    }
+    Ok(to)
+}
+
+/// Records a finished epoch: logs it, checkpoints, rewrites the curves.
+fn finish_epoch(
+    meta: &mut RunMeta,
+    row: EpochLosses,
+    ck: &Checkpoint,
+    vs: &VarStore,
+    adam: &Adam,
+    curves: &Path,
+) -> Result<()> {
+    tracing::info!(
+        run = %meta.kind,
+        epoch = row.epoch,
+        train = row.train,
+        validation = row.validation,
+        "epoch done"
+    );
+    meta.history.push(row);
+    ck.save(vs, Some(adam), meta)?;
+    write_curves(curves, &meta.history)
+}
+
+fn summary(meta: RunMeta, ck: Checkpoint, encoder: PathBuf, curves: PathBuf) -> RunSummary {
+    RunSummary {
+        epochs: meta.history.len() as u32,
+        last: meta.history.last().cloned(),
+        kind: meta.kind,
+        checkpoint: ck.tensors,
+        encoder,
+        curves,
+    }
 }
 
 /// Trains E_D / D_D on every depth image of the shards (bootstrap ones
@@ -235,12 +279,11 @@ pub fn train_autoencoder(
         history: Vec::new(),
     };
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
-    let total_samples: u64 = dataset.shards().len() as u64 * 16;
     let curves = out.join("losses.csv");
     let bundle = out.join(ENCODER_FILE);
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
-            batches_estimate(&dataset, total_samples),
+            batches_estimate(&dataset),
             &format!("autoencoder {}/{}", epoch + 1, options.epochs),
         );
         let start = Instant::now();
@@ -272,15 +315,7 @@ pub fn train_autoencoder(
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
         };
-        tracing::info!(
-            epoch = row.epoch,
-            train = row.train,
-            validation = row.validation,
-            "autoencoder epoch"
-        );
-        meta.history.push(row);
-        ck.save(&vs, Some(&adam), &meta)?;
-        write_curves(&curves, &meta.history)?;
+        finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
         let note = format!("autoencoder epoch {} of {}", epoch + 1, options.epochs);
         let bytes = ae.encoder.to_bundle(&note)?;
         std::fs::write(&bundle, bytes).map_err(io(&bundle))?;
@@ -289,14 +324,7 @@ pub fn train_autoencoder(
         let bytes = ae.encoder.to_bundle("autoencoder")?;
         std::fs::write(&bundle, bytes).map_err(io(&bundle))?;
     }
-    Ok(RunSummary {
-        kind: meta.kind,
-        epochs: meta.history.len() as u32,
-        last: meta.history.last().cloned(),
-        checkpoint: ck.tensors,
-        encoder: bundle,
-        curves,
-    })
+    Ok(summary(meta, ck, bundle, curves))
 }
 
 /// The depth images of a batch: every image after and each task's before.
@@ -384,10 +412,7 @@ pub fn train_actaim(
     tch::manual_seed(options.seed as i64);
     let (_enc_vs, encoder) = load_encoder(encoder_bundle, device)?;
     let description = encoder.description().clone();
-    let local_bundle = out.join(ENCODER_FILE);
-    if std::fs::canonicalize(encoder_bundle).ok() != std::fs::canonicalize(&local_bundle).ok() {
-        std::fs::copy(encoder_bundle, &local_bundle).map_err(io(&local_bundle))?;
-    }
+    let local_bundle = copy_bundle(encoder_bundle, out)?;
     let dataset = Dataset::open(shards, description.input, options.loader())?;
     let config = ModelConfig {
         backbone,
@@ -411,7 +436,7 @@ pub fn train_actaim(
     };
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
     let curves = out.join(format!("{name}_losses.csv"));
-    let estimate = batches_estimate(&dataset, dataset.shards().len() as u64 * 16);
+    let estimate = batches_estimate(&dataset);
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
             estimate,
@@ -482,24 +507,9 @@ pub fn train_actaim(
             terms: term_rows(&terms, n as f64),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
         };
-        tracing::info!(
-            epoch = row.epoch,
-            train = row.train,
-            validation = row.validation,
-            "{name} epoch"
-        );
-        meta.history.push(row);
-        ck.save(&vs, Some(&adam), &meta)?;
-        write_curves(&curves, &meta.history)?;
+        finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }
-    Ok(RunSummary {
-        kind: meta.kind,
-        epochs: meta.history.len() as u32,
-        last: meta.history.last().cloned(),
-        checkpoint: ck.tensors,
-        encoder: local_bundle,
-        curves,
-    })
+    Ok(summary(meta, ck, local_bundle, curves))
 }
 
 /// A trained ActAIM model read back from its run folder.
@@ -525,18 +535,13 @@ pub struct LoadedModel {
 /// If a file is missing or does not match.
 pub fn load_model(checkpoint: &Path, device: DeviceChoice) -> Result<LoadedModel> {
     let device = device.device()?;
-    let dir = checkpoint.parent().unwrap_or(Path::new("."));
-    let name = checkpoint
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .ok_or_else(|| Error::Config(format!("{}: not a checkpoint file", checkpoint.display())))?;
-    let ck = Checkpoint::new(dir, name);
+    let ck = Checkpoint::from_file(checkpoint)?;
     let meta: RunMeta = ck.read_meta()?;
     let config = meta.model.clone().ok_or_else(|| Error::Checkpoint {
         path: ck.meta.display().to_string(),
         message: "it is not an ActAIM model's checkpoint".into(),
     })?;
-    let (encoder_vs, encoder) = load_encoder(&dir.join(ENCODER_FILE), device)?;
+    let (encoder_vs, encoder) = load_encoder(&ck.dir().join(ENCODER_FILE), device)?;
     let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
     let has_goal = ck
@@ -570,41 +575,28 @@ pub fn train_goal(
     prepare_out(out)?;
     let device = device_choice.device()?;
     tch::manual_seed(options.seed as i64);
-    let dir = checkpoint.parent().unwrap_or(Path::new("."));
-    let base: RunMeta = Checkpoint::new(
-        dir,
-        checkpoint
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("actaim"),
-    )
-    .read_meta()?;
+    let base_ck = Checkpoint::from_file(checkpoint)?;
+    let base: RunMeta = base_ck.read_meta()?;
     let config = base.model.clone().ok_or_else(|| {
         Error::Config(format!(
             "{}: not an ActAIM model's checkpoint",
             checkpoint.display()
         ))
     })?;
-    let (_enc_vs, encoder) = load_encoder(&dir.join(ENCODER_FILE), device)?;
-    let local_bundle = out.join(ENCODER_FILE);
-    if std::fs::canonicalize(dir.join(ENCODER_FILE)).ok()
-        != std::fs::canonicalize(&local_bundle).ok()
-    {
-        std::fs::copy(dir.join(ENCODER_FILE), &local_bundle).map_err(io(&local_bundle))?;
-    }
+    let (_enc_vs, encoder) = load_encoder(&base_ck.dir().join(ENCODER_FILE), device)?;
+    let local_bundle = copy_bundle(&base_ck.dir().join(ENCODER_FILE), out)?;
     let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
     let goal = GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim);
-    let base_ck = Checkpoint::new(
-        dir,
-        checkpoint
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or("actaim"),
-    );
-    // Everything but the goal net comes from the trained model, frozen.
+    // Everything but the goal net comes from the trained model, frozen:
+    // no gradients are computed for it at all.
     let frozen = ["modes", "triplane", "pointnet", "q", "policy"];
     base_ck.load_into(&vs, &frozen, None)?;
+    for (name, t) in vs.variables() {
+        if frozen.iter().any(|f| name.starts_with(f)) {
+            let _ = t.set_requires_grad(false);
+        }
+    }
     let mut adam = Adam::new(&vs, options.lr, &frozen);
     let dataset = Dataset::open(shards, base.encoder.input, options.loader())?;
     let ck = Checkpoint::new(out, "goal");
@@ -619,7 +611,7 @@ pub fn train_goal(
     let curves = out.join("goal_losses.csv");
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
-            batches_estimate(&dataset, dataset.shards().len() as u64 * 16),
+            batches_estimate(&dataset),
             &format!("goal {}/{}", epoch + 1, options.epochs),
         );
         let start = Instant::now();
@@ -651,17 +643,7 @@ pub fn train_goal(
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
         };
-        meta.history.push(row);
-        ck.save(&vs, Some(&adam), &meta)?;
-        write_curves(&curves, &meta.history)?;
+        finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }
-    let _ = Kind::Float;
-    Ok(RunSummary {
-        kind: meta.kind,
-        epochs: meta.history.len() as u32,
-        last: meta.history.last().cloned(),
-        checkpoint: ck.tensors,
-        encoder: local_bundle,
-        curves,
-    })
+    Ok(summary(meta, ck, local_bundle, curves))
 }
