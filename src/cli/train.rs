@@ -1,4 +1,4 @@
-//! `actaim train autoencoder|actaim|goal`: the learner's three runs over
+//! `actaim train autoencoder|actaim|where2act|goal`: the learner's runs over
 //! committed shards, each resumable in its output folder, with progress
 //! bars, loss curves (CSV and PNG) and a summary table at the end.
 
@@ -8,7 +8,7 @@ use actaim_proto::v1 as pb;
 use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::model::Backbone;
 use actaim_trainer::train::{
-    RunSummary, TrainOptions, train_actaim, train_autoencoder, train_goal,
+    RunSummary, TrainOptions, train_actaim, train_autoencoder, train_goal, train_where2act,
 };
 use anyhow::Context;
 use clap::{Args, Subcommand};
@@ -23,6 +23,9 @@ pub enum TrainCommand {
     Autoencoder(AutoencoderArgs),
     /// The ActAIM model on the labeled interactions, with a frozen encoder.
     Actaim(ActaimArgs),
+    /// The Where2Act-style baseline (push and pull primitives, ground-truth
+    /// success labels) on the same interactions.
+    Where2act(ActaimArgs),
     /// Goal-conditional fine-tuning of a trained ActAIM model.
     Goal(GoalArgs),
 }
@@ -93,7 +96,8 @@ pub struct ActaimArgs {
     /// Run folder.
     #[arg(long)]
     out: PathBuf,
-    /// The ActAIM-PN++ ablation: PointNet++ point features.
+    /// The ActAIM-PN++ ablation: PointNet++ point features (not for
+    /// `where2act`).
     #[arg(long)]
     pointnet: bool,
     #[command(flatten)]
@@ -147,6 +151,13 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
                 a.common.device,
             )?
         }
+        TrainCommand::Where2act(a) => {
+            if a.pointnet {
+                anyhow::bail!("--pointnet is an ActAIM ablation; the Where2Act baseline uses the tri-plane encoder");
+            }
+            let options = a.common.options(TrainOptions::actaim());
+            train_where2act(&a.shards, &a.encoder, &a.out, &options, a.common.device)?
+        }
         TrainCommand::Goal(a) => {
             let options = a.common.options(TrainOptions {
                 epochs: 4,
@@ -160,7 +171,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn plot_curves(s: &RunSummary) -> anyhow::Result<PathBuf> {
+pub(super) fn plot_curves(s: &RunSummary) -> anyhow::Result<PathBuf> {
     let csv = std::fs::read_to_string(&s.curves)
         .with_context(|| format!("reading {}", s.curves.display()))?;
     let mut header = csv.lines().next().unwrap_or_default().split(',');
@@ -195,7 +206,7 @@ fn plot_curves(s: &RunSummary) -> anyhow::Result<PathBuf> {
     Ok(png)
 }
 
-fn print_summary(s: &RunSummary, png: &Path) {
+pub(super) fn print_summary(s: &RunSummary, png: &Path) {
     let mut t = comfy_table::Table::new();
     t.load_preset(comfy_table::presets::UTF8_FULL_CONDENSED);
     t.set_header([
@@ -227,7 +238,7 @@ fn print_summary(s: &RunSummary, png: &Path) {
 }
 
 /// Streams an encoder bundle to a coordinator; returns its version.
-fn publish(url: &str, token: Option<String>, bundle: &Path) -> anyhow::Result<u32> {
+pub(super) fn publish(url: &str, token: Option<String>, bundle: &Path) -> anyhow::Result<u32> {
     let bytes = std::fs::read(bundle).with_context(|| format!("reading {}", bundle.display()))?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

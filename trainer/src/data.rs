@@ -128,6 +128,11 @@ pub enum Labels {
     Any,
     /// Only those labeled by an encoder (the ActAIM model).
     LabeledOnly,
+    /// BASELINE ONLY (Where2Act-style): every interaction, its label
+    /// replaced by the simulator's ground truth (a DoF moved >= 10 % of its
+    /// range), read from the shards' evaluation channel. The paper gives
+    /// Where2Act the modes; ActAIM never reads this.
+    GroundTruthSuccess,
 }
 
 /// How batches are made.
@@ -330,6 +335,10 @@ fn read_shard(
             return Vec::new();
         }
     };
+    let truth = match labels {
+        Labels::GroundTruthSuccess => Some(ground_truth_successes(&reader)),
+        _ => None,
+    };
     let mut tasks: BTreeMap<String, Arc<TaskData>> = BTreeMap::new();
     let mut out = Vec::new();
     for record in reader.interactions() {
@@ -374,15 +383,43 @@ fn read_shard(
                 continue;
             }
         };
+        let label = match &truth {
+            Some(t) => match t.get(&record.position.index_in_shard) {
+                Some(&success) => success,
+                None => continue,
+            },
+            None => i.label,
+        };
         out.push(Sample {
             task,
             depth_after,
             action: i.action,
-            label: i.label,
+            label,
             labeled,
         });
     }
     out
+}
+
+/// BASELINE ONLY: each interaction's ground-truth success, by its index in
+/// the shard (see [`Labels::GroundTruthSuccess`]).
+fn ground_truth_successes(reader: &ShardReader) -> BTreeMap<u32, bool> {
+    reader
+        .ground_truth()
+        .map_while(|r| r.ok())
+        .map(|r| (r.position.index_in_shard, r.ground_truth.mode.is_some()))
+        .collect()
+}
+
+impl TaskData {
+    /// A task's prepared observation (the evaluation builds these from a
+    /// fresh single-view observation, training from the shards').
+    ///
+    /// # Errors
+    /// If the depth image does not fit the encoder's input.
+    pub fn from_observation(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<Self> {
+        task_data(task_id, obs, input)
+    }
 }
 
 fn task_data(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<TaskData> {

@@ -14,7 +14,10 @@
 //! - [`model`]: the ActAIM model and its losses.
 //! - [`goal`]: the goal-conditional mode net and its negatives.
 //! - [`optim`]: Adam with checkpointable state; [`checkpoint`]: files.
-//! - [`train`]: the three runs, with resume, curves and summaries.
+//! - [`where2act`]: the Where2Act-style baseline's primitives.
+//! - [`propose`]: inference: proposals from the prior, a goal or a
+//!   primitive, and Q_p over a point cloud.
+//! - [`train`]: the runs, with resume, curves and summaries.
 //! - [`device`]: `--device cpu|cuda|auto`.
 //! - [`bench`]: `actaim bench train`.
 
@@ -29,6 +32,8 @@ pub mod goal;
 pub mod model;
 pub mod optim;
 pub mod pointnet;
+pub mod propose;
 pub mod train;
+pub mod where2act;
 
 pub use error::{Error, Result};

@@ -393,6 +393,50 @@ fn term_rows(terms: &[(&str, f64)], n: f64) -> Vec<(String, f64)> {
         .collect()
 }
 
+/// Which model a run of [`train_model`] trains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelRun {
+    /// ActAIM with this point-feature backbone, on the self-supervised labels.
+    ActAim(Backbone),
+    /// The Where2Act-style baseline: fixed primitive codes instead of the
+    /// learned latent, ground-truth success labels (see [`crate::where2act`]).
+    Where2Act,
+}
+
+impl ModelRun {
+    /// The run's name: its checkpoint and curve files are named after it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelRun::ActAim(Backbone::TriPlane) => "actaim",
+            ModelRun::ActAim(Backbone::PointNet) => "actaim_pn2",
+            ModelRun::Where2Act => "where2act",
+        }
+    }
+
+    fn backbone(self) -> Backbone {
+        match self {
+            ModelRun::ActAim(b) => b,
+            ModelRun::Where2Act => Backbone::TriPlane,
+        }
+    }
+
+    fn labels(self) -> Labels {
+        match self {
+            ModelRun::ActAim(_) => Labels::LabeledOnly,
+            ModelRun::Where2Act => Labels::GroundTruthSuccess,
+        }
+    }
+
+    /// The latent of a batch: `None` (the CVAE's posterior) or the
+    /// primitives' codes.
+    fn latent(self, inputs: &Inputs) -> Option<Tensor> {
+        match self {
+            ModelRun::ActAim(_) => None,
+            ModelRun::Where2Act => Some(crate::where2act::codes_of_actions(&inputs.actions)),
+        }
+    }
+}
+
 /// Trains the ActAIM model on the labeled interactions of the shards with a
 /// frozen depth encoder.
 ///
@@ -407,6 +451,51 @@ pub fn train_actaim(
     backbone: Backbone,
     device: DeviceChoice,
 ) -> Result<RunSummary> {
+    train_model(
+        shards,
+        encoder_bundle,
+        out,
+        options,
+        ModelRun::ActAim(backbone),
+        device,
+    )
+}
+
+/// Trains the Where2Act-style baseline on every interaction of the shards
+/// with ground-truth success labels (the baseline only: see
+/// [`Labels::GroundTruthSuccess`]); writes `<out>/where2act.safetensors`.
+///
+/// # Errors
+/// As [`train_actaim`].
+pub fn train_where2act(
+    shards: &Path,
+    encoder_bundle: &Path,
+    out: &Path,
+    options: &TrainOptions,
+    device: DeviceChoice,
+) -> Result<RunSummary> {
+    train_model(
+        shards,
+        encoder_bundle,
+        out,
+        options,
+        ModelRun::Where2Act,
+        device,
+    )
+}
+
+/// The model runs' shared loop (see [`ModelRun`]).
+///
+/// # Errors
+/// As [`train_actaim`].
+pub fn train_model(
+    shards: &Path,
+    encoder_bundle: &Path,
+    out: &Path,
+    options: &TrainOptions,
+    run: ModelRun,
+    device: DeviceChoice,
+) -> Result<RunSummary> {
     prepare_out(out)?;
     let device = device.device()?;
     tch::manual_seed(options.seed as i64);
@@ -415,17 +504,15 @@ pub fn train_actaim(
     let local_bundle = copy_bundle(encoder_bundle, out)?;
     let dataset = Dataset::open(shards, description.input, options.loader())?;
     let config = ModelConfig {
-        backbone,
+        backbone: run.backbone(),
         code_dim: description.code_dim as i64,
         hidden: 64,
     };
     let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
     let mut adam = Adam::new(&vs, options.lr, &[paths::GOAL]);
-    let name = match backbone {
-        Backbone::TriPlane => "actaim",
-        Backbone::PointNet => "actaim_pn2",
-    };
+    let name = run.name();
+    let labels = run.labels();
     let ck = Checkpoint::new(out, name);
     let fresh = RunMeta {
         kind: name.into(),
@@ -452,11 +539,11 @@ pub fn train_actaim(
             ("recon", 0.0),
             ("accuracy", 0.0),
         ];
-        for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
+        for batch in dataset.batches(u64::from(epoch), Split::Train, labels) {
             let inputs = Inputs::of_batch(&batch, device);
             let (e0, e1) = codes(&encoder, &inputs);
             adam.zero_grad();
-            let l = model.losses(&inputs, &e0, &e1, None, true);
+            let l = model.losses(&inputs, &e0, &e1, run.latent(&inputs), true);
             l.total.backward();
             adam.step();
             sum += l.total.double_value(&[]);
@@ -488,12 +575,12 @@ pub fn train_actaim(
         }
         let validation = tch::no_grad(|| {
             mean_over(
-                dataset.batches(u64::from(epoch), Split::Validation, Labels::LabeledOnly),
+                dataset.batches(u64::from(epoch), Split::Validation, labels),
                 |b| {
                     let inputs = Inputs::of_batch(b, device);
                     let (e0, e1) = codes(&encoder, &inputs);
                     model
-                        .losses(&inputs, &e0, &e1, None, false)
+                        .losses(&inputs, &e0, &e1, run.latent(&inputs), false)
                         .total
                         .double_value(&[])
                 },

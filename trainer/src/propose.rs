@@ -1,0 +1,215 @@
+//! Inference: what a trained model proposes for one observation.
+//!
+//! ActAIM proposes by drawing a mode z (from the prior N(0, I), from the
+//! goal-conditional net, or, for the Where2Act-style baseline, a
+//! primitive's code), scoring every visible point with Q_p, drawing a point
+//! among the best-scored ones, and taking (R, F) from the policy there.
+
+use std::sync::Arc;
+
+use rand::Rng;
+use tch::{Device, Kind, Tensor};
+
+use crate::data::TaskData;
+use crate::model::{Inputs, LATENT_DIM};
+use crate::train::LoadedModel;
+
+/// The share of the visible points, best Q_p first, that a proposal's point
+/// is drawn from (weighted by Q_p): sharp enough to follow the model, broad
+/// enough that one z does not give one point only.
+pub const TOP_FRACTION: f64 = 0.05;
+
+/// Rows of (point, z) pairs scored at once (bounds memory).
+const CHUNK_ROWS: i64 = 65_536;
+
+/// One observation's tensors and per-point features, computed once.
+pub struct Prepared {
+    inputs: Inputs,
+    /// `[P, 3]` visible points (world).
+    points: Tensor,
+    /// `[P, F]` their features.
+    features: Tensor,
+    /// The points, on the CPU.
+    pub cloud: Vec<[f32; 3]>,
+}
+
+impl Prepared {
+    /// Visible points.
+    pub fn len(&self) -> usize {
+        self.cloud.len()
+    }
+
+    /// Whether nothing of the object is visible.
+    pub fn is_empty(&self) -> bool {
+        self.cloud.is_empty()
+    }
+}
+
+impl LoadedModel {
+    /// The device the model lives on.
+    pub fn device(&self) -> Device {
+        self.vs.device()
+    }
+
+    /// Prepares one observation: its tensors and every visible point's
+    /// features.
+    pub fn prepare(&self, task: Arc<TaskData>) -> Prepared {
+        let device = self.device();
+        let cloud = task.cloud.clone();
+        let inputs = Inputs::of_tasks(vec![task], device);
+        let flat: Vec<f32> = cloud.iter().flatten().copied().collect();
+        let points = Tensor::from_slice(&flat)
+            .view([cloud.len() as i64, 3])
+            .to_device(device);
+        let features = tch::no_grad(|| {
+            let index = Tensor::zeros([cloud.len() as i64], (Kind::Int64, device));
+            self.model.point_features(&inputs, &index, &points)
+        });
+        Prepared {
+            inputs,
+            points,
+            features,
+            cloud,
+        }
+    }
+
+    /// `n` modes from the prior N(0, I), drawn from `rng` (deterministic
+    /// whatever libtorch's own generator did before).
+    pub fn prior_latents<R: Rng + ?Sized>(&self, n: usize, rng: &mut R) -> Tensor {
+        let values: Vec<f32> = (0..n * LATENT_DIM as usize)
+            .map(|_| standard_normal(rng))
+            .collect();
+        Tensor::from_slice(&values)
+            .view([n as i64, LATENT_DIM])
+            .to_device(self.device())
+    }
+
+    /// The goal-conditional mode for reaching `goal_depth` (normalised for
+    /// the encoder, `H*W`) from the prepared observation, `[1, LATENT_DIM]`;
+    /// `None` if the model was not fine-tuned for goals.
+    pub fn goal_latent(&self, prepared: &Prepared, goal_depth: &[f32]) -> Option<Tensor> {
+        let goal = self.goal.as_ref()?;
+        let side = (goal_depth.len() as f64).sqrt().round() as i64;
+        Some(tch::no_grad(|| {
+            let e0 = self.encoder.forward(&prepared.inputs.depth_before);
+            let g = Tensor::from_slice(goal_depth)
+                .view([1, 1, side, side])
+                .to_device(self.device());
+            let e1 = self.encoder.forward(&g);
+            goal.forward(&e0, &e1)
+        }))
+    }
+
+    /// Q_p in (0, 1) of every visible point under each latent: `[n, P]`.
+    pub fn point_scores(&self, prepared: &Prepared, z: &Tensor) -> Tensor {
+        let n = z.size()[0];
+        let p = prepared.len() as i64;
+        if p == 0 || n == 0 {
+            return Tensor::zeros([n, p], (Kind::Float, self.device()));
+        }
+        let per_chunk = (CHUNK_ROWS / p).max(1);
+        tch::no_grad(|| {
+            let mut rows = Vec::new();
+            let mut start = 0;
+            while start < n {
+                let m = per_chunk.min(n - start);
+                let zs = z.narrow(0, start, m).repeat_interleave_self_int(p, 0, None);
+                let vp = prepared.features.repeat([m, 1]);
+                rows.push(self.model.q_point_logit(&vp, &zs).sigmoid().view([m, p]));
+                start += m;
+            }
+            Tensor::cat(&rows, 0)
+        })
+    }
+
+    /// One proposal per latent row of `z`: a point drawn among the
+    /// [`TOP_FRACTION`] best by Q_p (weighted by Q_p), then the policy's
+    /// (R, F) there. Actions are `(quaternion xyzw, p, F)`; none when no
+    /// point is visible.
+    pub fn propose<R: Rng + ?Sized>(
+        &self,
+        prepared: &Prepared,
+        z: &Tensor,
+        rng: &mut R,
+    ) -> Vec<[f32; 10]> {
+        if prepared.is_empty() {
+            return Vec::new();
+        }
+        let scores = self.point_scores(prepared, z).to_device(Device::Cpu);
+        let scores: Vec<Vec<f32>> = Vec::<Vec<f32>>::try_from(scores).unwrap_or_default();
+        let chosen: Vec<i64> = scores
+            .iter()
+            .map(|row| draw_top_point(row, rng) as i64)
+            .collect();
+        let device = self.device();
+        let idx = Tensor::from_slice(&chosen).to_device(device);
+        let (quat, f) = tch::no_grad(|| {
+            let vp = prepared.features.index_select(0, &idx);
+            let p = prepared.points.index_select(0, &idx);
+            self.model.policy(&vp, z, &p)
+        });
+        let quat: Vec<Vec<f32>> =
+            Vec::<Vec<f32>>::try_from(quat.to_device(Device::Cpu)).unwrap_or_default();
+        let f: Vec<Vec<f32>> =
+            Vec::<Vec<f32>>::try_from(f.to_device(Device::Cpu)).unwrap_or_default();
+        chosen
+            .iter()
+            .zip(quat.iter().zip(&f))
+            .map(|(&i, (q, f))| {
+                let p = prepared.cloud[i as usize];
+                [q[0], q[1], q[2], q[3], p[0], p[1], p[2], f[0], f[1], f[2]]
+            })
+            .collect()
+    }
+}
+
+/// A point index drawn among the best [`TOP_FRACTION`] of `scores`,
+/// weighted by score.
+fn draw_top_point<R: Rng + ?Sized>(scores: &[f32], rng: &mut R) -> usize {
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    let k = ((scores.len() as f64 * TOP_FRACTION).ceil() as usize).clamp(1, scores.len().max(1));
+    let top = &order[..k.min(order.len())];
+    let total: f64 = top.iter().map(|&i| f64::from(scores[i].max(1e-6))).sum();
+    let mut r = rng.random::<f64>() * total;
+    for &i in top {
+        r -= f64::from(scores[i].max(1e-6));
+        if r <= 0.0 {
+            return i;
+        }
+    }
+    top.last().copied().unwrap_or(0)
+}
+
+/// One draw of N(0, 1) (Box-Muller).
+fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f32 {
+    let u1: f64 = rng.random::<f64>().max(1e-12);
+    let u2: f64 = rng.random();
+    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn points_come_from_the_best_scored_share() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let scores: Vec<f32> = (0..100).map(|i| i as f32 / 100.0).collect();
+        for _ in 0..200 {
+            // Top 5 % of 100 points: indices 95..100.
+            assert!(draw_top_point(&scores, &mut rng) >= 95);
+        }
+        assert_eq!(draw_top_point(&[0.3], &mut rng), 0);
+    }
+
+    #[test]
+    fn prior_draws_look_standard_normal() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let x: Vec<f32> = (0..20_000).map(|_| standard_normal(&mut rng)).collect();
+        let mean = x.iter().sum::<f32>() / x.len() as f32;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / x.len() as f32;
+        assert!(mean.abs() < 0.03 && (var - 1.0).abs() < 0.05, "{mean} {var}");
+    }
+}
