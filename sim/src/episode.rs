@@ -7,7 +7,7 @@ use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, ActionError};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::gripper::{FINGERTIP_OFFSET_M, Gripper};
 use crate::scene::Scene;
 
@@ -174,6 +174,22 @@ pub fn execute(scene: &mut Scene, action: &Action) -> Result<Outcome> {
 
     let positions_after = scene.positions();
     let fractions_after = scene.fractions();
+    let diverged = if !positions_after.iter().all(|p| p.is_finite()) {
+        Some("a joint position")
+    } else if !trajectory
+        .iter()
+        .all(|s| s.palm_position.is_finite() && s.palm_rotation.is_finite())
+    {
+        Some("the gripper's pose")
+    } else {
+        None
+    };
+    if let Some(what) = diverged {
+        return Err(Error::Diverged {
+            object: scene.name().to_string(),
+            what: what.to_string(),
+        });
+    }
     let mode = achieved_mode(&fractions_before, &fractions_after);
     Ok(Outcome {
         positions_before,

@@ -20,6 +20,16 @@ pub enum Error {
     /// The configuration makes no sense (e.g. a zero time step).
     #[error("invalid configuration: {0}")]
     InvalidConfig(String),
+    /// The physics blew up during an episode (a joint position or the
+    /// gripper's pose became NaN or infinite): nothing can be measured.
+    /// Callers treat it like a rejected action: nothing moved.
+    #[error("{object}: the simulation diverged ({what} is not finite)")]
+    Diverged {
+        /// The object's name.
+        object: String,
+        /// What went non-finite.
+        what: String,
+    },
     /// rapier3d-urdf could not build what validation let through.
     #[error("{object}: physics model: {message}")]
     Physics {

@@ -53,7 +53,9 @@ pub fn random_trial<R: Rng + ?Sized>(
                     rejected,
                 });
             }
-            Err(Error::InvalidAction(ActionError::StartInsideObject(_))) => rejected += 1,
+            Err(
+                Error::InvalidAction(ActionError::StartInsideObject(_)) | Error::Diverged { .. },
+            ) => rejected += 1,
             Err(e) => return Err(e),
         }
     }

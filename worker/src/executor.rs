@@ -164,7 +164,10 @@ impl TaskContext {
                     .collect();
                 (Some(o), subsample_trajectory(&poses, MAX_GRIPPER_POSES))
             }
-            Err(actaim_sim::Error::InvalidAction(e)) => {
+            // A diverged episode is recorded like a rejected one (nothing
+            // moved, the view before) rather than failing the batch: retried,
+            // the same action would diverge again and the lease would loop.
+            Err(e @ (actaim_sim::Error::InvalidAction(_) | actaim_sim::Error::Diverged { .. })) => {
                 tracing::debug!(action_id, "rejected: {e}");
                 (
                     None,
