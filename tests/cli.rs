@@ -262,10 +262,10 @@ fn bench_sim_json_has_the_figures() {
 }
 
 #[test]
-fn the_main_job_writes_pictures_and_tables() {
+fn the_survey_writes_pictures_and_tables() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let text = ok(&["run", "--out", out.to_str().unwrap(), "--actions", "2"]);
+    let text = ok(&["survey", "--out", out.to_str().unwrap(), "--actions", "2"]);
     assert!(text.contains("success rate"), "{text}");
     let csv = std::fs::read_to_string(out.join("random_interaction.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 96 * 4);
@@ -273,7 +273,7 @@ fn the_main_job_writes_pictures_and_tables() {
     assert_eq!(std::fs::read_dir(out.join("objects")).unwrap().count(), 96);
     // Same seed, same results.
     let out2 = dir.path().join("run2");
-    ok(&["run", "--out", out2.to_str().unwrap(), "--actions", "2"]);
+    ok(&["survey", "--out", out2.to_str().unwrap(), "--actions", "2"]);
     assert_eq!(
         csv,
         std::fs::read_to_string(out2.join("random_interaction.csv")).unwrap()

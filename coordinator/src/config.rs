@@ -93,10 +93,19 @@ impl Default for CampaignConfig {
 /// The embedded default campaign (`coordinator/campaigns/default.toml`).
 pub const DEFAULT_CAMPAIGN_TOML: &str = include_str!("../campaigns/default.toml");
 
+/// The embedded campaign of the main job (`coordinator/campaigns/pipeline.toml`):
+/// bootstrap for the autoencoder, then labeled adaptive rounds.
+pub const PIPELINE_CAMPAIGN_TOML: &str = include_str!("../campaigns/pipeline.toml");
+
 impl CampaignConfig {
     /// The embedded default campaign.
     pub fn embedded_default() -> Result<Self> {
         Self::from_toml_str(DEFAULT_CAMPAIGN_TOML)
+    }
+
+    /// The embedded campaign of the main job.
+    pub fn embedded_pipeline() -> Result<Self> {
+        Self::from_toml_str(PIPELINE_CAMPAIGN_TOML)
     }
 
     /// Reads a TOML campaign.

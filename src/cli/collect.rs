@@ -72,7 +72,7 @@ pub struct CollectArgs {
     encoder: Option<PathBuf>,
 }
 
-fn load_campaign(path: &Option<PathBuf>) -> anyhow::Result<CampaignConfig> {
+pub(super) fn load_campaign(path: &Option<PathBuf>) -> anyhow::Result<CampaignConfig> {
     Ok(match path {
         Some(p) => CampaignConfig::from_toml_file(p)?,
         None => CampaignConfig::embedded_default()?,
@@ -209,13 +209,50 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
     if a.encoder.is_none() && config.bootstrap_actions_per_task == 0 && config.lambda.is_none() {
         config.lambda = Some(RANDOM_ENCODER_LAMBDA);
     }
-    let campaign = Campaign::open(config, &a.out.join("coordinator"))?;
+    let (status, shards) = collect_campaign(config, &a.out, a.workers, a.encoder.as_ref(), |_| {
+        Err(anyhow::anyhow!(
+            "bootstrap finished: publish a trained encoder (actaim train autoencoder --publish) or rerun with --encoder"
+        ))
+    })?;
+    println!(
+        "collected {} interactions ({} successes, {:.1} %) over {} tasks into {} shards under {}",
+        status.actions_completed,
+        status.successes,
+        100.0 * status.successes as f64 / status.actions_completed.max(1) as f64,
+        status.tasks.len(),
+        shards,
+        a.out.join("shards").display()
+    );
+    Ok(())
+}
+
+fn collection_bar(total: u64) -> ProgressBar {
+    ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} actions {msg} {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    )
+}
+
+/// Runs a campaign on this machine: the coordinator in this process (state
+/// under `out/coordinator`, resumed if there), `workers` local worker
+/// processes writing `out/shards`. When the bootstrap is done and no
+/// encoder exists, `on_bootstrap` is called with the workers idle (e.g. to
+/// train and publish one); the collection then goes on. Returns the final
+/// status and the number of committed shards.
+pub(super) fn collect_campaign(
+    config: CampaignConfig,
+    out: &std::path::Path,
+    workers: usize,
+    encoder: Option<&PathBuf>,
+    mut on_bootstrap: impl FnMut(&Shared) -> anyhow::Result<()>,
+) -> anyhow::Result<(actaim_coordinator::Status, usize)> {
+    let campaign = Campaign::open(config, &out.join("coordinator"))?;
     let shared = Shared::new(campaign);
-    publish_initial(&shared, a.encoder.as_ref())?;
+    publish_initial(&shared, encoder)?;
     let mut raw = [0u8; 16];
     rand::rng().fill_bytes(&mut raw);
     let token: String = raw.iter().map(|b| format!("{b:02x}")).collect();
-    let shards = a.out.join("shards");
+    let shards = out.join("shards");
     let rt = runtime()?;
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let (port, server) = rt.block_on(async {
@@ -231,17 +268,15 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
         });
         anyhow::Ok((port, server))
     })?;
-    let mut children: Vec<Child> = (0..a.workers.max(1))
+    let mut children: Vec<Child> = (0..workers.max(1))
         .map(|i| spawn_worker(port, &shards, &token, i))
         .collect::<anyhow::Result<_>>()?;
     let total = shared.lock().status().actions_total;
-    let bar = ProgressBar::new(total).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} actions {msg} {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let mut bar = collection_bar(total);
     let result = loop {
         std::thread::sleep(Duration::from_millis(300));
         let s = shared.lock().status();
+        bar.set_length(s.actions_total);
         bar.set_position(s.actions_completed);
         bar.set_message(format!(
             "success {:.1} % | {} | reissued {}",
@@ -253,9 +288,17 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
             break Ok(s);
         }
         if s.phase == "waiting_for_encoder" {
-            break Err(anyhow::anyhow!(
-                "bootstrap finished: publish a trained encoder (actaim train autoencoder --publish) or rerun with --encoder"
-            ));
+            bar.finish_and_clear();
+            if let Err(e) = on_bootstrap(&shared) {
+                break Err(e);
+            }
+            if shared.lock().status().phase == "waiting_for_encoder" {
+                break Err(anyhow::anyhow!(
+                    "no encoder was published after the bootstrap"
+                ));
+            }
+            bar = collection_bar(s.actions_total);
+            continue;
         }
         // Restart workers that died (the campaign does not depend on them).
         for (i, c) in children.iter_mut().enumerate() {
@@ -266,20 +309,18 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
         }
     };
     bar.finish_and_clear();
+    if result.is_err() {
+        // Workers of an unfinished campaign would wait forever: stop them.
+        for c in &mut children {
+            let _ = c.kill();
+        }
+    }
     for c in &mut children {
         let _ = c.wait();
     }
     let _ = stop_tx.send(());
     let _ = rt.block_on(server);
     let s = result?;
-    println!(
-        "collected {} interactions ({} successes, {:.1} %) over {} tasks into {} shards under {}",
-        s.actions_completed,
-        s.successes,
-        100.0 * s.successes as f64 / s.actions_completed.max(1) as f64,
-        s.tasks.len(),
-        shared.lock().shards().len(),
-        shards.display()
-    );
-    Ok(())
+    let committed = shared.lock().shards().len();
+    Ok((s, committed))
 }

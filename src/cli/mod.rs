@@ -3,12 +3,14 @@
 mod bench;
 mod bench_collect;
 mod collect;
+mod eval;
 mod interact;
 mod objects;
-mod pipeline;
+mod run;
 mod select;
 mod shards;
 mod sheet;
+mod survey;
 mod token;
 mod train;
 
@@ -24,9 +26,12 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// The main job on embedded defaults: render every object of the
-    /// library and interact with it at random; write pictures and a table.
-    Run(pipeline::RunArgs),
+    /// The main job on embedded defaults: collect, train, evaluate against
+    /// the baselines and write the report (resumes when rerun).
+    Run(run::RunArgs),
+    /// Render every object of the library and interact with it at random;
+    /// write pictures and a table.
+    Survey(survey::SurveyArgs),
     /// The object library: list, render, export and load URDF.
     #[command(subcommand)]
     Objects(objects::ObjectsCommand),
@@ -45,6 +50,10 @@ enum Command {
     /// fine-tuning from committed shards.
     #[command(subcommand)]
     Train(train::TrainCommand),
+    /// Evaluate a run folder's models on the three test splits.
+    Eval(eval::EvalArgs),
+    /// Write a run folder's report (report.md, metrics.json, figures).
+    Report(eval::ReportArgs),
     /// Measure the hot paths on one core.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -53,7 +62,10 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run(a) => pipeline::run(a),
+        Command::Run(a) => run::run(a),
+        Command::Survey(a) => survey::run(a),
+        Command::Eval(a) => eval::eval(&a).map(|_| ()),
+        Command::Report(a) => eval::report(&a).map(|_| ()),
         Command::Objects(c) => objects::run(c),
         Command::Interact(a) => interact::run(a),
         Command::Coordinator(a) => collect::coordinator(a),

@@ -1,6 +1,5 @@
-//! `actaim run`: the main job. For now (the collection, training and
-//! evaluation stages come next) it renders every object of the library and
-//! interacts with each (object, state) at random, writing:
+//! `actaim survey`: a look at the object library. It renders every object
+//! and interacts with each (object, state) at random, writing:
 //! - `objects/<name>.png`: each object's front view, closed, colour-mapped;
 //! - `library.png`: all 96 of them on one sheet;
 //! - `random_interaction.csv`: per (object, state) the random policy's
@@ -27,9 +26,9 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 #[derive(Args, Debug)]
-pub struct RunArgs {
-    /// Run folder.
-    #[arg(long, default_value = "runs/default")]
+pub struct SurveyArgs {
+    /// Output folder.
+    #[arg(long, default_value = "runs/survey")]
     out: PathBuf,
     /// Random actions per (object, state).
     #[arg(long, default_value_t = 12)]
@@ -60,7 +59,7 @@ fn task_seed(seed: u64, object_index: usize, state: u32) -> u64 {
 fn run_object(
     index: usize,
     spec: &ObjectSpec,
-    args: &RunArgs,
+    args: &SurveyArgs,
 ) -> actaim_sim::Result<(Vec<TaskResult>, actaim_camera::DepthImage)> {
     let sim = SimConfig::default();
     let obs = ObserveConfig::default();
@@ -120,7 +119,7 @@ fn run_object(
     ))
 }
 
-pub fn run(args: RunArgs) -> anyhow::Result<()> {
+pub fn run(args: SurveyArgs) -> anyhow::Result<()> {
     let objects_dir = args.out.join("objects");
     std::fs::create_dir_all(&objects_dir)
         .with_context(|| format!("creating {}", objects_dir.display()))?;

@@ -153,7 +153,9 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
         }
         TrainCommand::Where2act(a) => {
             if a.pointnet {
-                anyhow::bail!("--pointnet is an ActAIM ablation; the Where2Act baseline uses the tri-plane encoder");
+                anyhow::bail!(
+                    "--pointnet is an ActAIM ablation; the Where2Act baseline uses the tri-plane encoder"
+                );
             }
             let options = a.common.options(TrainOptions::actaim());
             train_where2act(&a.shards, &a.encoder, &a.out, &options, a.common.device)?

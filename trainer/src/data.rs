@@ -417,7 +417,11 @@ impl TaskData {
     ///
     /// # Errors
     /// If the depth image does not fit the encoder's input.
-    pub fn from_observation(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<Self> {
+    pub fn from_observation(
+        task_id: &str,
+        obs: &TaskObservation,
+        input: &InputSpec,
+    ) -> Result<Self> {
         task_data(task_id, obs, input)
     }
 }

@@ -1,0 +1,77 @@
+//! The campaign's collection statistics, for the report: how many
+//! interactions of each kind, and which ground-truth modes the successful
+//! ones reached under random (round 0) versus adaptive (GMM) collection,
+//! the paper's Fig. 2. Reads the shards' evaluation-only channel.
+
+use std::path::Path;
+
+use actaim_shards::{ShardReader, committed_shards};
+
+use crate::error::Result;
+use crate::outcome::CollectionStats;
+
+/// The round number the coordinator gives bootstrap actions.
+const BOOTSTRAP_ROUND: u32 = u32::MAX;
+
+/// Statistics over every committed shard under `shards`. A shard that cannot
+/// be read is skipped with a warning that names it.
+///
+/// # Errors
+/// If the folder cannot be listed.
+pub fn collection_stats(shards: &Path, campaign: &str) -> Result<CollectionStats> {
+    let mut stats = CollectionStats {
+        campaign: campaign.to_string(),
+        ..CollectionStats::default()
+    };
+    let mut tasks = std::collections::BTreeSet::new();
+    for path in committed_shards(shards)? {
+        let reader = match ShardReader::open(&path) {
+            Ok(r) => r,
+            Err(e) => {
+                tracing::warn!(shard = %path.display(), "skipping an unreadable shard: {e}");
+                continue;
+            }
+        };
+        stats.shards += 1;
+        for record in reader.ground_truth() {
+            let r = match record {
+                Ok(r) => r,
+                Err(e) => {
+                    tracing::warn!(shard = %path.display(), "shard is corrupt; skipping the rest: {e}");
+                    break;
+                }
+            };
+            tasks.insert(r.ground_truth.task_id.clone());
+            let mode = r
+                .ground_truth
+                .mode
+                .map(|(dof, increase)| format!("dof{dof}{}", if increase { '+' } else { '-' }));
+            if r.round == BOOTSTRAP_ROUND {
+                stats.bootstrap += 1;
+                continue;
+            }
+            stats.labeled += 1;
+            stats.labeled_positive += u64::from(r.label);
+            let (tried, successes, modes) = if r.round == 0 {
+                (
+                    &mut stats.random_tried,
+                    &mut stats.random_successes,
+                    &mut stats.random_modes,
+                )
+            } else {
+                (
+                    &mut stats.adaptive_tried,
+                    &mut stats.adaptive_successes,
+                    &mut stats.adaptive_modes,
+                )
+            };
+            *tried += 1;
+            if let Some(m) = mode {
+                *successes += 1;
+                *modes.entry(m).or_default() += 1;
+            }
+        }
+    }
+    stats.tasks = tasks.len() as u64;
+    Ok(stats)
+}

@@ -1,0 +1,438 @@
+//! The harness: for every test observation, each method proposes N
+//! interactions from the single-view observation, and each is executed in
+//! a fresh simulated scene. Proposals run on libtorch's threads, the
+//! simulations in parallel on rayon's; every draw comes from a generator
+//! seeded by (seed, observation, method), so results are deterministic.
+
+use std::sync::Arc;
+
+use actaim_encoder::{InputSpec, preprocess};
+use actaim_objects::library::object;
+use actaim_objects::modes::{Direction, Mode, achieved_mode, feasible_modes};
+use actaim_shards::{CameraParams, TaskKey, TaskObservation};
+use actaim_sim::{
+    Action, ActionError, Framing, ObjectModel, ObserveConfig, Scene, SimConfig, execute, observe,
+    render_view,
+};
+use actaim_trainer::data::TaskData;
+use actaim_trainer::train::LoadedModel;
+use actaim_trainer::where2act::Primitive;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use tch::Tensor;
+
+use crate::error::{Error, Result};
+use crate::outcome::{
+    GoalOutcomes, GoalTask, ObservationKey, ObservationOutcomes, PointScores, TEST_SPLITS,
+};
+use crate::testset::{TestSelection, test_observations};
+
+/// How the evaluation runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EvalConfig {
+    /// Proposals per observation and method (Table I; the paper: 100).
+    pub proposals: usize,
+    /// Proposals per observation, goal and method (Table II).
+    pub goal_proposals: usize,
+    /// Seeds every draw.
+    pub seed: u64,
+    /// Which observations.
+    pub selection: TestSelection,
+    /// How far a goal moves its DoF from the start, as a share of its range
+    /// (clamped to the range).
+    pub goal_step: f32,
+    /// Observations whose Q_p is kept for the heatmaps (Fig. 4).
+    pub heatmaps: usize,
+    /// Physics and primitive (the campaign's).
+    pub sim: SimConfig,
+    /// Camera, TSDF, point cloud (the campaign's).
+    pub observe: ObserveConfig,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            proposals: 100,
+            goal_proposals: 100,
+            seed: 0,
+            selection: TestSelection::default(),
+            goal_step: 0.3,
+            heatmaps: 4,
+            sim: SimConfig::default(),
+            observe: ObserveConfig::default(),
+        }
+    }
+}
+
+/// The trained models to evaluate; a missing one is left out of the tables.
+#[derive(Default)]
+pub struct Models {
+    /// ActAIM (tri-plane).
+    pub actaim: Option<LoadedModel>,
+    /// ActAIM-PN++.
+    pub actaim_pn2: Option<LoadedModel>,
+    /// The Where2Act-style baseline.
+    pub where2act: Option<LoadedModel>,
+    /// ActAIM fine-tuned for goals (Table II).
+    pub goal: Option<LoadedModel>,
+}
+
+/// Everything the harness measured.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EvalResults {
+    /// Table I's outcomes, per observation and method.
+    pub table1: Vec<ObservationOutcomes>,
+    /// Table II's outcomes, per observation, goal and method.
+    pub table2: Vec<GoalOutcomes>,
+    /// Q_p heatmaps of a few observations (ActAIM, one prior z each).
+    pub point_scores: Vec<PointScores>,
+}
+
+/// One observation, built in simulation.
+struct Observed {
+    model: ObjectModel,
+    framing: Framing,
+    state: u32,
+    view: usize,
+    observation: actaim_sim::Observation,
+    fractions: Vec<f32>,
+    gt_modes: Vec<Mode>,
+}
+
+fn stable_hash(text: &str) -> u64 {
+    // FNV-1a: stable across runs and platforms, unlike std's hasher.
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    })
+}
+
+fn rng_for(seed: u64, key: &ObservationKey, what: &str) -> ChaCha8Rng {
+    let id = format!("{}/s{}/v{}/{what}", key.object, key.state, key.view);
+    ChaCha8Rng::seed_from_u64(seed ^ stable_hash(&id))
+}
+
+fn observe_key(key: &ObservationKey, config: &EvalConfig) -> Result<Observed> {
+    let spec = object(key.category, key.instance)?;
+    let model = ObjectModel::from_spec(&spec, &config.sim)?;
+    let framing = Framing::of(&model, &config.sim, &config.observe)?;
+    let scene = Scene::new(&model, key.state, &config.sim)?;
+    let view = key.view as usize;
+    // The test setting: depth, cloud and TSDF from this one view.
+    let observation = observe(&scene, &framing, view, &[view], &config.observe)?;
+    let fractions = scene.fractions();
+    Ok(Observed {
+        gt_modes: feasible_modes(&fractions),
+        fractions,
+        model,
+        framing,
+        state: key.state,
+        view,
+        observation,
+    })
+}
+
+fn task_data(key: &ObservationKey, o: &Observed, input: &InputSpec) -> Result<Arc<TaskData>> {
+    let task = TaskKey {
+        object: key.object.clone(),
+        category: key.category.name().to_string(),
+        instance: key.instance,
+        state: key.state,
+        view: key.view,
+    };
+    let obs = TaskObservation {
+        camera: CameraParams::from_camera(&o.observation.camera),
+        depth_before: o.observation.depth.clone(),
+        cloud: o.observation.cloud.clone(),
+        tsdf: o.observation.tsdf.clone(),
+        task: task.clone(),
+    };
+    Ok(Arc::new(TaskData::from_observation(
+        &task.task_id(),
+        &obs,
+        input,
+    )?))
+}
+
+/// Executes each action in a fresh scene of `o`; the mode each achieved.
+/// An action the gripper cannot start (inside the object), that is not a
+/// valid action at all, or whose simulation diverged counts as a failure.
+fn execute_all(o: &Observed, actions: &[[f32; 10]], sim: &SimConfig) -> Result<Vec<Option<Mode>>> {
+    actions
+        .par_iter()
+        .map(|v| {
+            let mut scene = Scene::new(&o.model, o.state, sim)?;
+            match execute(&mut scene, &Action::from_vector(v)) {
+                Ok(outcome) => Ok(achieved_mode(
+                    &outcome.fractions_before,
+                    &outcome.fractions_after,
+                )),
+                Err(actaim_sim::Error::InvalidAction(
+                    ActionError::StartInsideObject(_)
+                    | ActionError::NotFinite(_)
+                    | ActionError::NonUnitQuaternion(_)
+                    | ActionError::NonUnitDirection(_),
+                ))
+                | Err(actaim_sim::Error::Diverged { .. }) => Ok(None),
+                Err(e) => Err(Error::from(e)),
+            }
+        })
+        .collect()
+}
+
+fn random_proposals(o: &Observed, n: usize, rng: &mut ChaCha8Rng) -> Vec<[f32; 10]> {
+    let eye = o.observation.camera.eye_world();
+    (0..n)
+        .filter_map(|_| {
+            actaim_sim::random_policy::random_action(&o.observation.cloud.points_world, eye, rng)
+                .map(|a| a.to_vector())
+        })
+        .collect()
+}
+
+/// The Where2Act-style baseline's proposals: `n` split evenly over its
+/// primitives (push first), or all of one primitive.
+fn primitive_proposals(
+    model: &LoadedModel,
+    task: Arc<TaskData>,
+    primitives: &[(Primitive, usize)],
+    rng: &mut ChaCha8Rng,
+) -> Vec<[f32; 10]> {
+    let prepared = model.prepare(task);
+    let device = model.device();
+    let mut out = Vec::new();
+    for &(p, n) in primitives {
+        if n > 0 {
+            out.extend(model.propose(&prepared, &p.code(n as i64, device), rng));
+        }
+    }
+    out
+}
+
+fn pad_failures(mut outcomes: Vec<Option<Mode>>, n: usize) -> Vec<Option<Mode>> {
+    // No visible point: nothing proposed; each missing proposal failed.
+    outcomes.resize(n.max(outcomes.len()), None);
+    outcomes
+}
+
+/// Runs the whole evaluation.
+///
+/// # Errors
+/// If an object cannot be built or simulated, or a model fails.
+pub fn evaluate(models: &Models, config: &EvalConfig) -> Result<EvalResults> {
+    if config.proposals == 0 {
+        return Err(Error::Config("proposals must be at least 1".into()));
+    }
+    let keys: Vec<ObservationKey> = TEST_SPLITS
+        .iter()
+        .flat_map(|&s| test_observations(s, &config.selection))
+        .collect();
+    let heat_every = keys
+        .len()
+        .checked_div(config.heatmaps)
+        .map_or(usize::MAX, |k| k.max(1));
+    let bar = ProgressBar::new(keys.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "eval [{bar:30}] {pos}/{len} observations {elapsed_precise} (eta {eta}) {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut results = EvalResults::default();
+    let mut running: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    for (i, key) in keys.iter().enumerate() {
+        let o = observe_key(key, config)?;
+        let heat = i % heat_every == 0 && results.point_scores.len() < config.heatmaps;
+        let (t1, t2, scores) = evaluate_one(models, config, key, &o, heat)?;
+        for r in &t1 {
+            let e = running.entry(r.method.clone()).or_default();
+            e.0 += r.outcomes.iter().filter(|m| m.is_some()).count();
+            e.1 += r.outcomes.len();
+        }
+        results.table1.extend(t1);
+        results.table2.extend(t2);
+        results.point_scores.extend(scores);
+        bar.inc(1);
+        bar.set_message(
+            running
+                .iter()
+                .map(|(m, (s, n))| format!("{m} {:.0}%", 100.0 * *s as f64 / (*n).max(1) as f64))
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+    }
+    bar.finish_and_clear();
+    Ok(results)
+}
+
+type OneResult = (
+    Vec<ObservationOutcomes>,
+    Vec<GoalOutcomes>,
+    Option<PointScores>,
+);
+
+fn evaluate_one(
+    models: &Models,
+    config: &EvalConfig,
+    key: &ObservationKey,
+    o: &Observed,
+    heat: bool,
+) -> Result<OneResult> {
+    let n = config.proposals;
+    // Table I: every method's proposals, then all simulated together.
+    let mut proposals: Vec<(&str, Vec<[f32; 10]>)> = Vec::new();
+    proposals.push((
+        "random",
+        random_proposals(o, n, &mut rng_for(config.seed, key, "random")),
+    ));
+    let mut point_scores = None;
+    for (name, model) in [
+        ("actaim", &models.actaim),
+        ("actaim_pn2", &models.actaim_pn2),
+    ] {
+        let Some(model) = model else { continue };
+        let task = task_data(key, o, &model.encoder.description().input)?;
+        let prepared = model.prepare(task);
+        let mut rng = rng_for(config.seed, key, name);
+        let z = model.prior_latents(n, &mut rng);
+        proposals.push((name, model.propose(&prepared, &z, &mut rng)));
+        if heat && name == "actaim" && !prepared.is_empty() {
+            point_scores = Some(heatmap(key, o, model, &prepared, &z));
+        }
+    }
+    if let Some(model) = &models.where2act {
+        let task = task_data(key, o, &model.encoder.description().input)?;
+        let split = [(Primitive::Push, n / 2), (Primitive::Pull, n - n / 2)];
+        let mut rng = rng_for(config.seed, key, "where2act");
+        proposals.push((
+            "where2act",
+            primitive_proposals(model, task, &split, &mut rng),
+        ));
+    }
+    let mut table1 = Vec::new();
+    for (method, actions) in &proposals {
+        table1.push(ObservationOutcomes {
+            method: (*method).to_string(),
+            key: key.clone(),
+            gt_modes: o.gt_modes.clone(),
+            outcomes: pad_failures(execute_all(o, actions, &config.sim)?, n),
+        });
+    }
+    let table2 = goals(models, config, key, o)?;
+    Ok((table1, table2, point_scores))
+}
+
+fn heatmap(
+    key: &ObservationKey,
+    o: &Observed,
+    model: &LoadedModel,
+    prepared: &actaim_trainer::propose::Prepared,
+    z: &Tensor,
+) -> PointScores {
+    let scores = model.point_scores(prepared, &z.narrow(0, 0, 1));
+    let scores: Vec<f32> = Vec::<f32>::try_from(scores.view([-1])).unwrap_or_default();
+    let mut out = PointScores {
+        name: format!(
+            "{} s{} v{} ({})",
+            key.object, key.state, key.view, key.split
+        ),
+        ..PointScores::default()
+    };
+    for (p, s) in prepared.cloud.iter().zip(scores) {
+        if let Some((u, v, _)) = o.observation.camera.project(glam::Vec3::from_array(*p)) {
+            out.points_2d.push((f64::from(u), f64::from(v)));
+            out.scores.push(f64::from(s));
+        }
+    }
+    out
+}
+
+/// The goal of `task` from `o`: a feasible mode of that direction (drawn
+/// with `rng` when there are several) and the DoF fractions that reach it.
+fn goal_for(
+    task: GoalTask,
+    o: &Observed,
+    step: f32,
+    rng: &mut ChaCha8Rng,
+) -> Option<(Mode, Vec<f32>)> {
+    let direction = match task {
+        GoalTask::DecDof => Direction::Decrease,
+        GoalTask::IncDof => Direction::Increase,
+    };
+    let candidates: Vec<Mode> = o
+        .gt_modes
+        .iter()
+        .copied()
+        .filter(|m| m.direction == direction)
+        .collect();
+    if candidates.is_empty() {
+        return None;
+    }
+    let mode = candidates[rng.random_range(0..candidates.len())];
+    let mut fractions = o.fractions.clone();
+    let f = &mut fractions[mode.dof];
+    *f = match direction {
+        Direction::Increase => (*f + step).min(1.0),
+        Direction::Decrease => (*f - step).max(0.0),
+    };
+    Some((mode, fractions))
+}
+
+fn goals(
+    models: &Models,
+    config: &EvalConfig,
+    key: &ObservationKey,
+    o: &Observed,
+) -> Result<Vec<GoalOutcomes>> {
+    let n = config.goal_proposals;
+    if n == 0 || (models.goal.is_none() && models.where2act.is_none()) {
+        return Ok(Vec::new());
+    }
+    let mut out = Vec::new();
+    for task in GoalTask::ALL {
+        let mut rng = rng_for(config.seed, key, task.name());
+        let Some((mode, fractions)) = goal_for(task, o, config.goal_step, &mut rng) else {
+            continue;
+        };
+        let mut proposals: Vec<(&str, Vec<[f32; 10]>)> = Vec::new();
+        if let Some(model) = &models.goal {
+            let input = model.encoder.description().input;
+            let goal_scene = Scene::with_fractions(&o.model, &fractions, &config.sim)?;
+            let (_, goal_depth) =
+                render_view(&goal_scene, &o.framing, o.view, &config.observe, false)?;
+            let goal_depth = preprocess(&goal_depth, &input)
+                .map_err(|e| Error::Config(format!("goal image: {e}")))?;
+            let prepared = model.prepare(task_data(key, o, &input)?);
+            if let Some(z) = model.goal_latent(&prepared, &goal_depth) {
+                let z = z.repeat([n as i64, 1]);
+                proposals.push(("actaim", model.propose(&prepared, &z, &mut rng)));
+            }
+        }
+        if let Some(model) = &models.where2act {
+            // Where2Act knows its primitives' motions: push for a goal
+            // that closes, pull for one that opens.
+            let primitive = match task {
+                GoalTask::DecDof => Primitive::Push,
+                GoalTask::IncDof => Primitive::Pull,
+            };
+            let task_input = task_data(key, o, &model.encoder.description().input)?;
+            proposals.push((
+                "where2act",
+                primitive_proposals(model, task_input, &[(primitive, n)], &mut rng),
+            ));
+        }
+        for (method, actions) in proposals {
+            let outcomes = pad_failures(execute_all(o, &actions, &config.sim)?, n);
+            out.push(GoalOutcomes {
+                method: method.to_string(),
+                task,
+                key: key.clone(),
+                goal: mode,
+                reached: outcomes.iter().map(|m| *m == Some(mode)).collect(),
+            });
+        }
+    }
+    Ok(out)
+}

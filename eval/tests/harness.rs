@@ -1,0 +1,65 @@
+//! The harness without trained models: the random baseline alone over a
+//! small test selection, which is deterministic and covers every split.
+
+#![allow(clippy::unwrap_used)]
+
+use actaim_eval::harness::{EvalConfig, Models, evaluate};
+use actaim_eval::metrics::table1;
+use actaim_eval::outcome::TEST_SPLITS;
+use actaim_eval::testset::TestSelection;
+
+fn config(seed: u64) -> EvalConfig {
+    EvalConfig {
+        proposals: 6,
+        goal_proposals: 2,
+        seed,
+        selection: TestSelection {
+            per_category: Some(1),
+            seed,
+            ..TestSelection::default()
+        },
+        ..EvalConfig::default()
+    }
+}
+
+#[test]
+fn random_proposals_are_executed_deterministically_on_every_split() {
+    let a = evaluate(&Models::default(), &config(3)).unwrap();
+    // 9 + 9 + 3 observations, one method, 6 proposals each.
+    assert_eq!(a.table1.len(), 21);
+    assert!(
+        a.table1
+            .iter()
+            .all(|o| o.method == "random" && o.outcomes.len() == 6)
+    );
+    // No goal model and no Where2Act: no Table II, no heatmap.
+    assert!(a.table2.is_empty() && a.point_scores.is_empty());
+    for o in &a.table1 {
+        assert!(!o.gt_modes.is_empty(), "{:?}", o.key);
+        for m in o.outcomes.iter().flatten() {
+            assert!(m.dof < 8);
+        }
+    }
+    let t = table1(&a.table1);
+    for split in TEST_SPLITS {
+        assert!(t["random"].contains_key(split.name()));
+    }
+    let successes: usize = a
+        .table1
+        .iter()
+        .map(|o| o.outcomes.iter().filter(|m| m.is_some()).count())
+        .sum();
+    assert!(successes > 0, "random interaction never succeeded");
+    // Same seed, same outcomes.
+    assert_eq!(a, evaluate(&Models::default(), &config(3)).unwrap());
+}
+
+#[test]
+fn zero_proposals_is_refused() {
+    let c = EvalConfig {
+        proposals: 0,
+        ..config(0)
+    };
+    let e = evaluate(&Models::default(), &c).err().unwrap();
+    assert!(e.to_string().contains("proposals"), "{e}");
+}

@@ -1,0 +1,218 @@
+//! `actaim eval` and `actaim report`: the evaluation of a run folder's
+//! trained models on the three test splits, and its report.
+
+use std::path::{Path, PathBuf};
+
+use actaim_eval::harness::{EvalConfig, EvalResults, Models, evaluate};
+use actaim_eval::report::{ReportInputs, write_report};
+use actaim_trainer::device::DeviceChoice;
+use actaim_trainer::train::{LoadedModel, load_model};
+use anyhow::Context;
+use clap::Args;
+use serde::{Deserialize, Serialize};
+
+/// Where a run folder keeps each stage's output.
+pub struct RunLayout {
+    /// The run folder.
+    pub root: PathBuf,
+}
+
+impl RunLayout {
+    pub fn new(root: &Path) -> Self {
+        Self {
+            root: root.to_path_buf(),
+        }
+    }
+    pub fn shards(&self) -> PathBuf {
+        self.root.join("shards")
+    }
+    /// A training run's folder: `autoencoder`, `actaim`, `actaim_pn2`,
+    /// `where2act`, `goal`.
+    pub fn model_dir(&self, name: &str) -> PathBuf {
+        self.root.join(name)
+    }
+    /// A model's checkpoint file.
+    pub fn checkpoint(&self, name: &str) -> PathBuf {
+        self.model_dir(name).join(format!("{name}.safetensors"))
+    }
+    pub fn outcomes(&self) -> PathBuf {
+        self.root.join("eval").join("outcomes.json")
+    }
+    pub fn stages(&self) -> PathBuf {
+        self.root.join("stages.json")
+    }
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct EvalArgs {
+    /// Run folder: models are read from its actaim/, actaim_pn2/,
+    /// where2act/ and goal/ folders (those present), outcomes written to
+    /// eval/outcomes.json.
+    #[arg(long, default_value = "runs/default")]
+    pub run: PathBuf,
+    /// Proposals per observation and method (Table I).
+    #[arg(long, default_value_t = 100)]
+    pub proposals: usize,
+    /// Proposals per observation, goal and method (Table II).
+    #[arg(long, default_value_t = 100)]
+    pub goal_proposals: usize,
+    /// At most this many observations per split and category (default: all).
+    #[arg(long)]
+    pub per_category: Option<usize>,
+    /// Camera views of each (object, state).
+    #[arg(long, value_delimiter = ',', default_value = "2")]
+    pub views: Vec<u32>,
+    /// Seeds every draw.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// cpu, cuda or auto.
+    #[arg(long, default_value = "cpu")]
+    pub device: DeviceChoice,
+}
+
+impl EvalArgs {
+    pub fn config(&self) -> EvalConfig {
+        let mut c = EvalConfig {
+            proposals: self.proposals,
+            goal_proposals: self.goal_proposals,
+            seed: self.seed,
+            ..EvalConfig::default()
+        };
+        c.selection.views = self.views.clone();
+        c.selection.per_category = self.per_category;
+        c.selection.seed = self.seed;
+        c
+    }
+}
+
+/// What `eval/outcomes.json` holds: the settings and every outcome.
+#[derive(Serialize, Deserialize)]
+pub struct OutcomesFile {
+    pub config: EvalConfig,
+    pub results: EvalResults,
+}
+
+fn load_if_present(path: &Path, device: DeviceChoice) -> anyhow::Result<Option<LoadedModel>> {
+    if !path.exists() {
+        tracing::warn!(checkpoint = %path.display(), "not trained; left out of the evaluation");
+        return Ok(None);
+    }
+    Ok(Some(
+        load_model(path, device).with_context(|| format!("loading {}", path.display()))?,
+    ))
+}
+
+/// Evaluates the run folder's models; returns the outcomes file's path.
+pub fn eval(a: &EvalArgs) -> anyhow::Result<PathBuf> {
+    let layout = RunLayout::new(&a.run);
+    let models = Models {
+        actaim: load_if_present(&layout.checkpoint("actaim"), a.device)?,
+        actaim_pn2: load_if_present(&layout.checkpoint("actaim_pn2"), a.device)?,
+        where2act: load_if_present(&layout.checkpoint("where2act"), a.device)?,
+        goal: load_if_present(&layout.checkpoint("goal"), a.device)?,
+    };
+    let config = a.config();
+    let start = std::time::Instant::now();
+    let results = evaluate(&models, &config)?;
+    let path = layout.outcomes();
+    write_json(&path, &OutcomesFile { config, results })?;
+    println!(
+        "evaluated in {:.0} s; outcomes in {}",
+        start.elapsed().as_secs_f64(),
+        path.display()
+    );
+    Ok(path)
+}
+
+/// Writes `value` as JSON to `path` atomically (temporary file, rename).
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> anyhow::Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_vec_pretty(value)?)
+        .with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ReportArgs {
+    /// Run folder (eval/outcomes.json, shards/, the training runs' curves).
+    #[arg(long, default_value = "runs/default")]
+    pub run: PathBuf,
+    /// The campaign's name, for the report.
+    #[arg(long, default_value = "pipeline")]
+    pub campaign: String,
+}
+
+/// The machine, in words, for the report.
+pub fn machine() -> String {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    format!("{cores} cores, {model}")
+}
+
+/// Writes the run folder's report from its outcomes; returns report.md.
+pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
+    let layout = RunLayout::new(&a.run);
+    let path = layout.outcomes();
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "reading {} (run `actaim eval --run {}` first)",
+            path.display(),
+            a.run.display()
+        )
+    })?;
+    let outcomes: OutcomesFile =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let collection = actaim_eval::collection::collection_stats(&layout.shards(), &a.campaign)?;
+    let curves = ["autoencoder", "actaim", "actaim_pn2", "where2act", "goal"]
+        .into_iter()
+        .map(|name| {
+            let file = if name == "autoencoder" {
+                "losses.csv".to_string()
+            } else {
+                format!("{name}_losses.csv")
+            };
+            (name.to_string(), layout.model_dir(name).join(file))
+        })
+        .filter(|(_, p)| p.exists())
+        .collect();
+    let stages: Vec<(String, f64)> = std::fs::read_to_string(layout.stages())
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or_default();
+    let inputs = ReportInputs {
+        run_name: a
+            .run
+            .file_name()
+            .map_or("run".into(), |n| n.to_string_lossy().into_owned()),
+        table1_outcomes: outcomes.results.table1,
+        table2_outcomes: outcomes.results.table2,
+        collection,
+        point_scores: outcomes.results.point_scores,
+        curves,
+        stages,
+        machine: machine(),
+        proposals: outcomes.config.proposals,
+        seed: outcomes.config.seed,
+    };
+    let files = write_report(&a.run, &inputs)?;
+    println!(
+        "report {}\nmetrics {}\n{} figures under {}",
+        files.report.display(),
+        files.metrics.display(),
+        files.figures.len(),
+        a.run.join("figures").display()
+    );
+    Ok(files.report)
+}

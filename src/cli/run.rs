@@ -1,0 +1,300 @@
+//! `actaim run`: the main job. A coordinator and local workers collect the
+//! embedded campaign (bootstrap, the depth autoencoder trained and published
+//! in between, adaptive rounds), the trainer learns ActAIM, its PointNet++
+//! ablation, the Where2Act-style baseline and the goal-conditional
+//! fine-tuning, the harness evaluates them all against random interaction
+//! on the three test splits, and the report is written.
+//!
+//! Every stage writes its own folder of the run folder and is its own
+//! subcommand (`collect`, `train ...`, `eval`, `report`); rerun, the job
+//! resumes where it stopped: the campaign from its redb state, training
+//! from its checkpoints, the evaluation from its outcomes file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use actaim_coordinator::CampaignConfig;
+use actaim_trainer::device::DeviceChoice;
+use actaim_trainer::model::Backbone;
+use actaim_trainer::train::{
+    RunSummary, TrainOptions, train_actaim, train_autoencoder, train_goal, train_where2act,
+};
+use anyhow::Context;
+use clap::Args;
+
+use super::eval::{EvalArgs, OutcomesFile, ReportArgs, RunLayout, write_json};
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Run folder.
+    #[arg(long, default_value = "runs/default")]
+    out: PathBuf,
+    /// Campaign file (default: the embedded campaign of the main job,
+    /// coordinator/campaigns/pipeline.toml).
+    #[arg(long)]
+    campaign: Option<PathBuf>,
+    /// Local worker processes.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Autoencoder epochs.
+    #[arg(long, default_value_t = 2)]
+    ae_epochs: u32,
+    /// ActAIM epochs.
+    #[arg(long, default_value_t = 3)]
+    actaim_epochs: u32,
+    /// ActAIM-PN++ epochs.
+    #[arg(long, default_value_t = 2)]
+    pn2_epochs: u32,
+    /// Where2Act-style baseline epochs.
+    #[arg(long, default_value_t = 2)]
+    where2act_epochs: u32,
+    /// Goal-conditional fine-tuning epochs.
+    #[arg(long, default_value_t = 1)]
+    goal_epochs: u32,
+    /// The evaluation (proposals, observations, seed).
+    #[command(flatten)]
+    eval: PipelineEval,
+}
+
+/// The evaluation's settings in the main job (a subset of the test
+/// observations by default, so that the job fits 20 minutes on two cores;
+/// `--per-category 0` evaluates all of them).
+#[derive(Args, Debug)]
+struct PipelineEval {
+    /// Proposals per observation and method (Table I).
+    #[arg(long, default_value_t = 100)]
+    proposals: usize,
+    /// Proposals per observation, goal and method (Table II).
+    #[arg(long, default_value_t = 50)]
+    goal_proposals: usize,
+    /// Observations per split and category (0: all).
+    #[arg(long, default_value_t = 4)]
+    per_category: usize,
+    /// Seeds training and evaluation.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Seconds spent per stage, summed over every invocation (`stages.json`).
+struct Stages {
+    path: PathBuf,
+    seconds: Vec<(String, f64)>,
+}
+
+impl Stages {
+    fn open(path: PathBuf) -> Self {
+        let seconds = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|s| serde_json::from_str(&s).ok())
+            .unwrap_or_default();
+        Self { path, seconds }
+    }
+
+    fn time<T>(&mut self, name: &str, f: impl FnOnce() -> anyhow::Result<T>) -> anyhow::Result<T> {
+        let start = Instant::now();
+        tracing::info!(stage = name, "stage starts");
+        let result = f();
+        let s = start.elapsed().as_secs_f64();
+        match self.seconds.iter_mut().find(|(n, _)| n == name) {
+            Some((_, total)) => *total += s,
+            None => self.seconds.push((name.to_string(), s)),
+        }
+        write_json(&self.path, &self.seconds)?;
+        println!("stage {name}: {s:.0} s");
+        result
+    }
+}
+
+fn options(base: TrainOptions, epochs: u32, seed: u64) -> TrainOptions {
+    TrainOptions {
+        epochs,
+        seed,
+        ..base
+    }
+}
+
+fn after_training(s: &RunSummary) -> anyhow::Result<()> {
+    let png = super::train::plot_curves(s)?;
+    super::train::print_summary(s, &png);
+    Ok(())
+}
+
+/// Trains the autoencoder on the bootstrap shards and publishes it.
+fn bootstrap_encoder(
+    layout: &RunLayout,
+    a: &RunArgs,
+    shared: &actaim_coordinator::Shared,
+) -> anyhow::Result<()> {
+    let opts = options(TrainOptions::autoencoder(), a.ae_epochs, a.eval.seed);
+    let s = train_autoencoder(
+        &layout.shards(),
+        &layout.model_dir("autoencoder"),
+        &opts,
+        128,
+        DeviceChoice::Cpu,
+    )?;
+    after_training(&s)?;
+    let bytes =
+        std::fs::read(&s.encoder).with_context(|| format!("reading {}", s.encoder.display()))?;
+    let version = shared.lock().publish_encoder(bytes)?;
+    println!("published the trained encoder as version {version}");
+    Ok(())
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<()> {
+    let layout = RunLayout::new(&a.out);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let config = match &a.campaign {
+        Some(p) => CampaignConfig::from_toml_file(p)?,
+        None => CampaignConfig::embedded_pipeline()?,
+    };
+    let campaign = config.name.clone();
+    let mut stages = Stages::open(layout.stages());
+    let total = Instant::now();
+
+    stages.time("collect", || {
+        let (s, shards) =
+            super::collect::collect_campaign(config, &a.out, a.workers, None, |shared| {
+                bootstrap_encoder(&layout, &a, shared)
+            })?;
+        println!(
+            "collected {} interactions ({} successes by the labels) over {} tasks into {shards} shards",
+            s.actions_completed,
+            s.successes,
+            s.tasks.len()
+        );
+        Ok(())
+    })?;
+    let encoder = layout
+        .model_dir("autoencoder")
+        .join(actaim_trainer::train::ENCODER_FILE);
+    if !encoder.exists() {
+        // A campaign without bootstrap: train the autoencoder on everything.
+        stages.time("autoencoder", || {
+            let opts = options(TrainOptions::autoencoder(), a.ae_epochs, a.eval.seed);
+            let s = train_autoencoder(
+                &layout.shards(),
+                &layout.model_dir("autoencoder"),
+                &opts,
+                128,
+                DeviceChoice::Cpu,
+            )?;
+            after_training(&s)
+        })?;
+    }
+    let seed = a.eval.seed;
+    stages.time("train actaim", || {
+        let opts = options(TrainOptions::actaim(), a.actaim_epochs, seed);
+        let s = train_actaim(
+            &layout.shards(),
+            &encoder,
+            &layout.model_dir("actaim"),
+            &opts,
+            Backbone::TriPlane,
+            DeviceChoice::Cpu,
+        )?;
+        after_training(&s)
+    })?;
+    stages.time("train actaim_pn2", || {
+        let opts = options(TrainOptions::actaim(), a.pn2_epochs, seed);
+        let s = train_actaim(
+            &layout.shards(),
+            &encoder,
+            &layout.model_dir("actaim_pn2"),
+            &opts,
+            Backbone::PointNet,
+            DeviceChoice::Cpu,
+        )?;
+        after_training(&s)
+    })?;
+    stages.time("train where2act", || {
+        let opts = options(TrainOptions::actaim(), a.where2act_epochs, seed);
+        let s = train_where2act(
+            &layout.shards(),
+            &encoder,
+            &layout.model_dir("where2act"),
+            &opts,
+            DeviceChoice::Cpu,
+        )?;
+        after_training(&s)
+    })?;
+    stages.time("train goal", || {
+        let opts = options(TrainOptions::actaim(), a.goal_epochs, seed);
+        let s = train_goal(
+            &layout.checkpoint("actaim"),
+            &layout.shards(),
+            &layout.model_dir("goal"),
+            &opts,
+            DeviceChoice::Cpu,
+        )?;
+        after_training(&s)
+    })?;
+    let eval_args = EvalArgs {
+        run: a.out.clone(),
+        proposals: a.eval.proposals,
+        goal_proposals: a.eval.goal_proposals,
+        per_category: (a.eval.per_category > 0).then_some(a.eval.per_category),
+        views: vec![2],
+        seed,
+        device: DeviceChoice::Cpu,
+    };
+    stages.time("eval", || {
+        if outcomes_match(&layout.outcomes(), &eval_args) {
+            println!("evaluation already done: {}", layout.outcomes().display());
+            return Ok(());
+        }
+        super::eval::eval(&eval_args).map(|_| ())
+    })?;
+    let report = super::eval::report(&ReportArgs {
+        run: a.out.clone(),
+        campaign,
+    })?;
+    print_table(&a.out.join("metrics.json"))?;
+    println!(
+        "done in {:.0} s (this invocation); report {}",
+        total.elapsed().as_secs_f64(),
+        report.display()
+    );
+    Ok(())
+}
+
+/// Whether the outcomes file exists and was made with these settings.
+fn outcomes_match(path: &Path, a: &EvalArgs) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|s| serde_json::from_str::<OutcomesFile>(&s).ok())
+        .is_some_and(|f| f.config == a.config())
+}
+
+/// Prints Table I's averages from metrics.json.
+fn print_table(metrics: &Path) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(metrics)
+        .with_context(|| format!("reading {}", metrics.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    type Avg = BTreeMap<String, BTreeMap<String, BTreeMap<String, BTreeMap<String, f64>>>>;
+    let table: Avg = serde_json::from_value(v["table1"].clone()).unwrap_or_default();
+    let mut t = comfy_table::Table::new();
+    t.load_preset(comfy_table::presets::UTF8_FULL_CONDENSED);
+    let splits = ["unseen_states", "unseen_instances", "unseen_categories"];
+    let mut header = vec!["method (ssr / eta / H, %)".to_string()];
+    header.extend(splits.iter().map(|s| s.to_string()));
+    t.set_header(header);
+    for method in ["random", "where2act", "actaim_pn2", "actaim"] {
+        let Some(m) = table.get(method) else { continue };
+        let mut row = vec![method.to_string()];
+        for split in splits {
+            row.push(
+                m.get(split)
+                    .and_then(|s| s.get("avg"))
+                    .map_or("-".into(), |x| {
+                        let g = |k: &str| 100.0 * x.get(k).copied().unwrap_or(0.0);
+                        format!("{:.1} / {:.1} / {:.1}", g("ssr"), g("eta"), g("entropy"))
+                    }),
+            );
+        }
+        t.add_row(row);
+    }
+    println!("{t}");
+    Ok(())
+}

@@ -1,0 +1,151 @@
+//! The main job end to end on a tiny campaign, with real processes: the
+//! coordinator and a worker collect (bootstrap, autoencoder published in
+//! between, labeled rounds), every model trains, the harness evaluates and
+//! the report is written with exactly the numbers the harness computed;
+//! rerun, the job resumes without redoing anything.
+
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::process::Command;
+
+use common::{BIN, campaign};
+
+const TINY: &str = r#"
+name = "tiny"
+rounds = 2
+bootstrap_actions_per_task = 8
+max_batch = 8
+[tasks]
+categories = ["storage_furniture", "door"]
+instances = [0]
+states = [0, 1]
+views = [2]
+[sampler]
+actions_per_round = 8
+"#;
+
+fn run(out: &std::path::Path, campaign: &std::path::Path) -> String {
+    let o = Command::new(BIN)
+        .args([
+            "run",
+            "--out",
+            out.to_str().unwrap(),
+            "--campaign",
+            campaign.to_str().unwrap(),
+            "--workers",
+            "1",
+            "--ae-epochs",
+            "1",
+            "--actaim-epochs",
+            "1",
+            "--pn2-epochs",
+            "1",
+            "--where2act-epochs",
+            "1",
+            "--goal-epochs",
+            "1",
+            "--proposals",
+            "4",
+            "--goal-proposals",
+            "2",
+            "--per-category",
+            "1",
+        ])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "actaim run failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    stdout
+}
+
+/// The same tree of numbers (read back from text, a float may differ in
+/// its last bit: serde_json's default parser is not round-trip exact).
+fn same_numbers(a: &serde_json::Value, b: &serde_json::Value) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>());
+            for (k, v) in x {
+                same_numbers(v, &y[k]);
+            }
+        }
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-12, "{x} != {y}");
+        }
+        _ => assert_eq!(a, b),
+    }
+}
+
+#[test]
+fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), TINY);
+    let out = dir.path().join("run");
+    let stdout = run(&out, &c);
+    assert!(stdout.contains("published the trained encoder"), "{stdout}");
+    for f in [
+        "report.md",
+        "metrics.json",
+        "stages.json",
+        "eval/outcomes.json",
+        "actaim/actaim.safetensors",
+        "actaim_pn2/actaim_pn2.safetensors",
+        "where2act/where2act.safetensors",
+        "goal/goal.safetensors",
+        "autoencoder/encoder.safetensors",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // metrics.json holds the harness's numbers, recomputed here from the
+    // raw outcomes.
+    let outcomes: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap())
+            .unwrap();
+    let table1: Vec<actaim_eval::outcome::ObservationOutcomes> =
+        serde_json::from_value(outcomes["results"]["table1"].clone()).unwrap();
+    let table2: Vec<actaim_eval::outcome::GoalOutcomes> =
+        serde_json::from_value(outcomes["results"]["table2"].clone()).unwrap();
+    assert!(!table1.is_empty() && !table2.is_empty());
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    same_numbers(
+        &metrics["table1"],
+        &serde_json::to_value(actaim_eval::metrics::table1(&table1)).unwrap(),
+    );
+    same_numbers(
+        &metrics["table2"],
+        &serde_json::to_value(actaim_eval::metrics::table2(&table2)).unwrap(),
+    );
+    for method in ["actaim", "random", "where2act", "actaim_pn2"] {
+        for split in ["unseen_states", "unseen_instances", "unseen_categories"] {
+            let v = &metrics["table1"][method][split]["avg"];
+            for metric in ["ssr", "eta", "entropy"] {
+                let x = v[metric].as_f64().unwrap();
+                assert!((0.0..=1.0).contains(&x), "{method} {split} {metric} = {x}");
+            }
+        }
+    }
+    for task in ["dec_dof", "inc_dof"] {
+        assert!(metrics["table2"]["actaim"][task]["unseen_states"]["avg"].is_number());
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("unseen_states") || report.contains("Unseen states"));
+    assert!(out.join("figures").read_dir().unwrap().count() >= 3);
+
+    // Rerun: every stage finds its work done.
+    let before = std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap();
+    let again = run(&out, &c);
+    assert!(again.contains("evaluation already done"), "{again}");
+    assert_eq!(
+        before,
+        std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap()
+    );
+}
