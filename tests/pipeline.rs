@@ -91,6 +91,10 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
     let out = dir.path().join("run");
     let stdout = run(&out, &c);
     assert!(stdout.contains("published the trained encoder"), "{stdout}");
+    eprintln!(
+        "stage seconds: {}",
+        std::fs::read_to_string(out.join("stages.json")).unwrap()
+    );
     for f in [
         "report.md",
         "metrics.json",

@@ -43,11 +43,11 @@ pub struct RunArgs {
     /// ActAIM epochs.
     #[arg(long, default_value_t = 3)]
     actaim_epochs: u32,
-    /// ActAIM-PN++ epochs.
-    #[arg(long, default_value_t = 2)]
+    /// ActAIM-PN++ epochs (its step is ~6x cheaper than the tri-plane's).
+    #[arg(long, default_value_t = 3)]
     pn2_epochs: u32,
     /// Where2Act-style baseline epochs.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 1)]
     where2act_epochs: u32,
     /// Goal-conditional fine-tuning epochs.
     #[arg(long, default_value_t = 1)]
@@ -69,7 +69,7 @@ struct PipelineEval {
     #[arg(long, default_value_t = 50)]
     goal_proposals: usize,
     /// Observations per split and category (0: all).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 3)]
     per_category: usize,
     /// Seeds training and evaluation.
     #[arg(long, default_value_t = 0)]

@@ -151,6 +151,9 @@ pub struct LoaderConfig {
     pub seed: u64,
     /// Drop a last batch smaller than `batch_size`.
     pub drop_last: bool,
+    /// Draw up to this many samples of one task together (1: independent
+    /// draws): fewer distinct tasks per batch, fewer TSDFs to encode.
+    pub samples_per_task: usize,
 }
 
 impl Default for LoaderConfig {
@@ -162,6 +165,7 @@ impl Default for LoaderConfig {
             validation_every: 10,
             seed: 0,
             drop_last: false,
+            samples_per_task: 1,
         }
     }
 }
@@ -297,6 +301,7 @@ impl Dataset {
             capacity: self.config.shuffle_buffer.max(1),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed),
             batch_size: self.config.batch_size.max(1),
+            per_task: self.config.samples_per_task.max(1),
             drop_last: self.config.drop_last,
             source_done: false,
         }
@@ -454,6 +459,7 @@ pub struct Batches {
     capacity: usize,
     rng: ChaCha8Rng,
     batch_size: usize,
+    per_task: usize,
     drop_last: bool,
     source_done: bool,
 }
@@ -485,6 +491,21 @@ impl Batches {
         let i = self.rng.random_range(0..self.buffer.len());
         Some(self.buffer.swap_remove(i))
     }
+
+    /// Up to `n` more samples of `task` out of the buffer (in buffer order:
+    /// deterministic).
+    fn same_task(&mut self, task: &str, n: usize, into: &mut Vec<Sample>) {
+        let mut taken = 0;
+        let mut i = 0;
+        while taken < n && i < self.buffer.len() {
+            if self.buffer[i].task.task_id == task {
+                into.push(self.buffer.swap_remove(i));
+                taken += 1;
+            } else {
+                i += 1;
+            }
+        }
+    }
 }
 
 impl Iterator for Batches {
@@ -494,7 +515,14 @@ impl Iterator for Batches {
         let mut samples = Vec::with_capacity(self.batch_size);
         while samples.len() < self.batch_size {
             match self.draw() {
-                Some(s) => samples.push(s),
+                Some(s) => {
+                    let room = (self.batch_size - samples.len() - 1).min(self.per_task - 1);
+                    let task = s.task.task_id.clone();
+                    samples.push(s);
+                    if room > 0 {
+                        self.same_task(&task, room, &mut samples);
+                    }
+                }
                 None => break,
             }
         }

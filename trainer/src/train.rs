@@ -38,6 +38,15 @@ pub struct TrainOptions {
     pub loader_threads: usize,
     /// Samples in the shuffle buffer.
     pub shuffle_buffer: usize,
+    /// Samples of one task drawn together into a batch (1: no grouping).
+    /// The tri-plane encoder runs once per distinct task of a batch, so a
+    /// batch of 64 samples from 64 tasks costs ~8x one from 8 tasks.
+    #[serde(default = "one")]
+    pub samples_per_task: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl TrainOptions {
@@ -51,6 +60,7 @@ impl TrainOptions {
             validation_every: 10,
             loader_threads: 2,
             shuffle_buffer: 1024,
+            samples_per_task: 4,
         }
     }
 
@@ -61,6 +71,7 @@ impl TrainOptions {
             epochs: 8,
             lr: 5e-4,
             batch_size: 64,
+            samples_per_task: 8,
             ..Self::autoencoder()
         }
     }
@@ -73,6 +84,7 @@ impl TrainOptions {
             validation_every: self.validation_every,
             seed: self.seed,
             drop_last: false,
+            samples_per_task: self.samples_per_task,
         }
     }
 }

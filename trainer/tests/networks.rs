@@ -81,3 +81,35 @@ fn both_backbones_give_every_head_its_shape_on_real_batches() {
         assert!(kl.double_value(&[]) >= 0.0 && recon.double_value(&[]) >= 0.0);
     }
 }
+
+#[test]
+fn grouped_batches_hold_fewer_tasks_and_stay_deterministic() {
+    let input = EncoderDescription::default_for(128, 128).unwrap().input;
+    let tasks_per_batch = |per_task: usize| {
+        let config = LoaderConfig {
+            batch_size: 8,
+            samples_per_task: per_task,
+            validation_every: 0,
+            ..LoaderConfig::default()
+        };
+        let ds = Dataset::open(common::tiny_shards(), input, config).unwrap();
+        let batches: Vec<_> = ds.batches(0, Split::All, Labels::Any).collect();
+        let again: Vec<_> = ds.batches(0, Split::All, Labels::Any).collect();
+        let ids = |b: &[actaim_trainer::data::Batch]| -> Vec<Vec<[f32; 10]>> {
+            b.iter().map(|x| x.actions.clone()).collect()
+        };
+        assert_eq!(ids(&batches), ids(&again), "same seed, same batches");
+        let samples: usize = batches.iter().map(|b| b.len()).sum();
+        let tasks: usize = batches.iter().map(|b| b.tasks.len()).sum();
+        (samples, tasks as f64 / batches.len() as f64)
+    };
+    let (n1, loose) = tasks_per_batch(1);
+    let (n8, grouped) = tasks_per_batch(8);
+    assert_eq!(n1, n8, "grouping keeps every sample");
+    assert!(
+        grouped < loose,
+        "{grouped} tasks per batch grouped, {loose} not"
+    );
+    // Mostly one task per batch of 8 (the pass's tail may mix two).
+    assert!(grouped < 1.5, "{grouped} tasks per batch");
+}

@@ -17,8 +17,9 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::settings::CampaignSettings;
 
-/// Views fused into the TSDF during collection: all five (the paper fuses
-/// multi-view depth for training; the test setting uses the single view).
+/// Views fused into the TSDF during collection by default: all five (the
+/// paper fuses multi-view depth for training; the test setting uses the
+/// single view, which `single_view_tsdf` matches).
 const TSDF_VIEWS: [usize; 5] = [0, 1, 2, 3, 4];
 
 /// Everything a worker keeps about one task.
@@ -59,7 +60,12 @@ impl TaskContext {
         let framing = Framing::of(&model, sim, obs)?;
         let scene = Scene::new(&model, task.state, sim)?;
         let view = task.view as usize;
-        let observation = observe(&scene, &framing, view, &TSDF_VIEWS, obs)?;
+        let tsdf_views: &[usize] = if settings.worker.single_view_tsdf {
+            &[view]
+        } else {
+            &TSDF_VIEWS
+        };
+        let observation = observe(&scene, &framing, view, tsdf_views, obs)?;
         Ok(Self {
             key: TaskKey {
                 object: task.object.clone(),

@@ -27,6 +27,9 @@ pub struct WorkerSection {
     pub sim: SimConfig,
     /// Camera, TSDF, point cloud.
     pub observe: ObserveConfig,
+    /// Fuse each task's TSDF from its own view only, as the test setting
+    /// observes (default: all five views, as the paper trains).
+    pub single_view_tsdf: bool,
 }
 
 impl CampaignSettings {

@@ -1,0 +1,303 @@
+//! report.md: the tables in the paper's layout, beside the paper's numbers.
+
+#[allow(clippy::wildcard_imports)]
+use super::*;
+
+pub(super) fn markdown(inputs: &ReportInputs, t1: &Table1, t2: &Table2, figs: &Figures) -> String {
+    let mut md = String::new();
+    let title = if inputs.run_name.is_empty() {
+        "ActAIM evaluation".to_string()
+    } else {
+        format!("ActAIM evaluation: {}", inputs.run_name)
+    };
+    let _ = writeln!(md, "# {title}\n");
+    how_it_was_made(&mut md, inputs);
+    collection(&mut md, &inputs.collection);
+    table1_section(&mut md, t1);
+    table2_section(&mut md, t2);
+    ratio_section(&mut md, t1);
+    figures_section(&mut md, figs);
+    md
+}
+
+fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
+    let _ = writeln!(md, "## How it was made\n");
+    let _ = writeln!(md, "- proposals per observation: {}", inputs.proposals);
+    let _ = writeln!(md, "- seed: {}", inputs.seed);
+    if !inputs.machine.is_empty() {
+        let _ = writeln!(md, "- machine: {}", inputs.machine);
+    }
+    let observations: BTreeSet<_> = inputs
+        .table1_outcomes
+        .iter()
+        .map(|o| {
+            let k = &o.key;
+            (k.split, k.category, k.object.clone(), k.state, k.view)
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "- Table I: {} observations, {} (method, observation) pairs; Table II: {} (method, goal) pairs",
+        observations.len(),
+        inputs.table1_outcomes.len(),
+        inputs.table2_outcomes.len()
+    );
+    let _ = writeln!(
+        md,
+        "- a proposal succeeds when any DoF moves by at least 10 % of its range; its mode is the DoF that moved most and its direction (ground truth, used only here)\n"
+    );
+    if !inputs.stages.is_empty() {
+        let total: f64 = inputs.stages.iter().map(|(_, s)| s).sum();
+        let _ = writeln!(md, "| stage | seconds | share |");
+        let _ = writeln!(md, "|---|---:|---:|");
+        for (name, s) in &inputs.stages {
+            let share = if total > 0.0 { s / total } else { 0.0 };
+            let _ = writeln!(md, "| {name} | {s:.1} | {} % |", pct(share));
+        }
+        let _ = writeln!(md, "| **total** | **{total:.1}** | 100.0 % |\n");
+    }
+}
+
+fn rate(successes: u64, tried: u64) -> String {
+    if tried == 0 {
+        "-".to_string()
+    } else {
+        format!("{} %", pct(successes as f64 / tried as f64))
+    }
+}
+
+fn collection(md: &mut String, c: &CollectionStats) {
+    let _ = writeln!(md, "## Collection\n");
+    if !c.campaign.is_empty() {
+        let _ = writeln!(md, "Campaign `{}`.\n", c.campaign);
+    }
+    let _ = writeln!(md, "| quantity | value |");
+    let _ = writeln!(md, "|---|---:|");
+    let _ = writeln!(md, "| tasks (object x state x view) | {} |", c.tasks);
+    let _ = writeln!(md, "| committed shards | {} |", c.shards);
+    let _ = writeln!(
+        md,
+        "| bootstrap interactions (unlabeled) | {} |",
+        c.bootstrap
+    );
+    let _ = writeln!(
+        md,
+        "| random-round interactions / successes | {} / {} |",
+        c.random_tried, c.random_successes
+    );
+    let _ = writeln!(
+        md,
+        "| random-round success rate | {} |",
+        rate(c.random_successes, c.random_tried)
+    );
+    let _ = writeln!(
+        md,
+        "| adaptive-round interactions / successes | {} / {} |",
+        c.adaptive_tried, c.adaptive_successes
+    );
+    let _ = writeln!(
+        md,
+        "| adaptive-round success rate | {} |",
+        rate(c.adaptive_successes, c.adaptive_tried)
+    );
+    let _ = writeln!(
+        md,
+        "| labeled positives / labeled | {} / {} |",
+        c.labeled_positive, c.labeled
+    );
+    let _ = writeln!(
+        md,
+        "| labeled positives share | {} |\n",
+        rate(c.labeled_positive, c.labeled)
+    );
+}
+
+fn metric_title(metric: &str) -> &'static str {
+    match metric {
+        "ssr" => "Sample success rate (ssr, %)",
+        "eta" => "Weighted modes ratio (eta, %)",
+        _ => "Weighted normalized entropy (H, %)",
+    }
+}
+
+fn table1_section(md: &mut String, t1: &Table1) {
+    let _ = writeln!(
+        md,
+        "## Table I: self-supervised affordance mode discovery\n"
+    );
+    let _ = writeln!(
+        md,
+        "Percent. Per category the mean over its observations; `avg` is the mean over the split's categories (each category weighs the same). Best per column in **bold**. Below each table, the paper's numbers for orientation (`-`: not in the paper, or no observation here).\n"
+    );
+    if t1.is_empty() {
+        let _ = writeln!(md, "No Table I outcomes were recorded.\n");
+        return;
+    }
+    let paper_t1 = paper::paper_table1();
+    let methods = ordered_methods(&TABLE1_ROWS, t1.keys());
+    for metric in METRIC_NAMES {
+        let _ = writeln!(md, "### {}\n", metric_title(metric));
+        for split in TEST_SPLITS {
+            let _ = writeln!(md, "#### {}\n", split_title(split));
+            let ours = table1_categories(t1, split);
+            if ours.is_empty() {
+                let _ = writeln!(md, "No observations on this split.\n");
+                continue;
+            }
+            let columns = ordered_columns(&ours, true);
+            let mut head = vec!["method".to_string()];
+            head.extend(columns.iter().cloned());
+            let rows: Vec<_> = methods
+                .iter()
+                .map(|m| {
+                    let values = columns
+                        .iter()
+                        .map(|c| table1_value(t1, m, split, c, metric))
+                        .collect();
+                    (vec![m.clone()], values)
+                })
+                .collect();
+            push_table(md, &head, &rows, &[(0, rows.len())]);
+
+            let mut paper_names = ours.clone();
+            paper_names.extend(
+                paper::table1_columns(split)
+                    .iter()
+                    .filter(|c| **c != AVG)
+                    .map(|c| c.to_string()),
+            );
+            let columns = ordered_columns(&paper_names, true);
+            let mut head = vec!["paper".to_string()];
+            head.extend(columns.iter().cloned());
+            let rows: Vec<_> = TABLE1_ROWS
+                .iter()
+                .map(|m| {
+                    let values = columns
+                        .iter()
+                        .map(|c| table1_value(&paper_t1, m, split, c, metric))
+                        .collect();
+                    (vec![m.to_string()], values)
+                })
+                .collect();
+            push_table(md, &head, &rows, &[(0, rows.len())]);
+        }
+    }
+}
+
+fn table2_label(task: GoalTask, method: &str) -> String {
+    match (task, method) {
+        (GoalTask::DecDof, "where2act") => "where2act (push)".to_string(),
+        (GoalTask::IncDof, "where2act") => "where2act (pull)".to_string(),
+        _ => method.to_string(),
+    }
+}
+
+fn table2_rows(
+    table: &Table2,
+    methods: &[String],
+    split: Split,
+    columns: &[String],
+) -> (Vec<TableRow>, Vec<(usize, usize)>) {
+    let mut rows = Vec::new();
+    let mut sections = Vec::new();
+    for task in GoalTask::ALL {
+        let start = rows.len();
+        for m in methods {
+            let values = columns
+                .iter()
+                .map(|c| table2_value(table, m, task, split, c))
+                .collect();
+            rows.push((vec![task.name().to_string(), table2_label(task, m)], values));
+        }
+        sections.push((start, rows.len()));
+    }
+    (rows, sections)
+}
+
+fn table2_section(md: &mut String, t2: &Table2) {
+    let _ = writeln!(md, "## Table II: goal-conditional success rate\n");
+    let _ = writeln!(
+        md,
+        "Percent of proposals that reached the goal (the goal DoF moved the goal's way by at least 10 % of its range); per category the mean over its goals, `avg` the mean over categories. `dec_dof` is the common mode (Where2Act-Push), `inc_dof` the rare one (Where2Act-Pull). Best per task and column in **bold**. The paper's unseen-categories columns are named as in its caption (box, trash_can, safe).\n"
+    );
+    if t2.is_empty() {
+        let _ = writeln!(md, "No Table II outcomes were recorded.\n");
+        return;
+    }
+    let paper_t2 = paper::paper_table2();
+    let methods = ordered_methods(&TABLE2_ROWS, t2.keys());
+    let paper_methods: Vec<String> = TABLE2_ROWS.iter().map(|m| m.to_string()).collect();
+    for split in TEST_SPLITS {
+        let _ = writeln!(md, "#### {}\n", split_title(split));
+        let ours = table2_categories(t2, split);
+        if ours.is_empty() {
+            let _ = writeln!(md, "No goals on this split.\n");
+            continue;
+        }
+        let columns = ordered_columns(&ours, true);
+        let mut head = vec!["task".to_string(), "method".to_string()];
+        head.extend(columns.iter().cloned());
+        let (rows, sections) = table2_rows(t2, &methods, split, &columns);
+        push_table(md, &head, &rows, &sections);
+
+        let mut paper_names = ours.clone();
+        paper_names.extend(
+            paper::table2_columns(split)
+                .iter()
+                .filter(|c| **c != AVG)
+                .map(|c| c.to_string()),
+        );
+        let columns = ordered_columns(&paper_names, true);
+        let mut head = vec!["paper task".to_string(), "method".to_string()];
+        head.extend(columns.iter().cloned());
+        let (rows, sections) = table2_rows(&paper_t2, &paper_methods, split, &columns);
+        push_table(md, &head, &rows, &sections);
+    }
+}
+
+fn ratio(t: &Table1, split: Split) -> Option<f64> {
+    let actaim = table1_value(t, "actaim", split, AVG, "ssr")?;
+    let random = table1_value(t, "random", split, AVG, "ssr")?;
+    (random > 0.0).then(|| actaim / random)
+}
+
+fn ratio_section(md: &mut String, t1: &Table1) {
+    let _ = writeln!(md, "## ActAIM vs random interaction\n");
+    let _ = writeln!(
+        md,
+        "Ratio of ActAIM's average ssr to random interaction's, per split (the paper: 3.99, 3.05, 2.35).\n"
+    );
+    let _ = writeln!(md, "| split | ours | paper |");
+    let _ = writeln!(md, "|---|---:|---:|");
+    let paper_t1 = paper::paper_table1();
+    for (i, split) in TEST_SPLITS.into_iter().enumerate() {
+        let ours = ratio(t1, split).map_or("-".to_string(), |r| format!("{r:.2}"));
+        let theirs = paper::SSR_RATIO_ACTAIM_RANDOM
+            .get(i)
+            .copied()
+            .or_else(|| ratio(&paper_t1, split))
+            .map_or("-".to_string(), |r| format!("{r:.2}"));
+        let _ = writeln!(md, "| {} | {ours} | {theirs} |", split_title(split));
+    }
+    md.push('\n');
+}
+
+fn figures_section(md: &mut String, figs: &Figures) {
+    let _ = writeln!(md, "## Figures\n");
+    for f in &figs.written {
+        let name = f
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let _ = writeln!(md, "### {}\n", f.caption);
+        let _ = writeln!(md, "![{}](figures/{name})\n", f.caption);
+    }
+    if !figs.notes.is_empty() {
+        let _ = writeln!(md, "Not drawn:\n");
+        for n in &figs.notes {
+            let _ = writeln!(md, "- {n}");
+        }
+        md.push('\n');
+    }
+}
