@@ -46,3 +46,25 @@ impl CampaignSettings {
         self.lambda.unwrap_or(0.1 / dof.max(1) as f32)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_worker_section_reads_its_fields_and_refuses_unknown_ones() {
+        let s = CampaignSettings::from_json(r#"{"worker": {"single_view_tsdf": true}}"#).unwrap();
+        assert!(s.worker.single_view_tsdf);
+        assert!(
+            !CampaignSettings::from_json("{}")
+                .unwrap()
+                .worker
+                .single_view_tsdf
+        );
+        let e = CampaignSettings::from_json(r#"{"worker": {"single_view": true}}"#)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("single_view"), "{e}");
+        assert_eq!(s.lambda_for(2), 0.05);
+    }
+}
