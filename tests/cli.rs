@@ -332,3 +332,24 @@ fn collect_then_inspect_and_recover_shards() {
     assert!(text.contains("recovered"), "{text}");
     ok(&["shards", "inspect", fixed.to_str().unwrap()]);
 }
+
+#[test]
+fn the_main_job_refuses_a_campaign_without_bootstrap_and_bad_eval_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let campaign = dir.path().join("c.toml");
+    std::fs::write(&campaign, "name = \"nb\"\nbootstrap_actions_per_task = 0\n").unwrap();
+    let out = dir.path().join("run");
+    let e = fails(&[
+        "run",
+        "--campaign",
+        campaign.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(e.contains("no bootstrap"), "{e}");
+    // Nothing to evaluate or report yet: clear errors, no panic.
+    let e = fails(&["report", "--run", out.to_str().unwrap()]);
+    assert!(e.contains("actaim eval"), "{e}");
+    let e = fails(&["eval", "--run", out.to_str().unwrap(), "--proposals", "0"]);
+    assert!(e.contains("proposals"), "{e}");
+}

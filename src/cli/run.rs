@@ -18,7 +18,7 @@ use actaim_coordinator::CampaignConfig;
 use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::model::Backbone;
 use actaim_trainer::train::{
-    RunSummary, TrainOptions, train_actaim, train_autoencoder, train_goal, train_where2act,
+    ModelRun, RunSummary, TrainOptions, train_autoencoder, train_goal, train_model,
 };
 use anyhow::Context;
 use clap::Args;
@@ -149,6 +149,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         Some(p) => CampaignConfig::from_toml_file(p)?,
         None => CampaignConfig::embedded_pipeline()?,
     };
+    if config.bootstrap_actions_per_task == 0 {
+        anyhow::bail!(
+            "campaign '{}' has no bootstrap (bootstrap_actions_per_task = 0): the main job trains its depth autoencoder on the bootstrap's interactions before the labeled rounds",
+            config.name
+        );
+    }
     let campaign = config.name.clone();
     let mut stages = Stages::open(layout.stages());
     let total = Instant::now();
@@ -169,56 +175,24 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let encoder = layout
         .model_dir("autoencoder")
         .join(actaim_trainer::train::ENCODER_FILE);
-    if !encoder.exists() {
-        // A campaign without bootstrap: train the autoencoder on everything.
-        stages.time("autoencoder", || {
-            let opts = options(TrainOptions::autoencoder(), a.ae_epochs, a.eval.seed);
-            let s = train_autoencoder(
+    let seed = a.eval.seed;
+    for (run, epochs) in [
+        (ModelRun::ActAim(Backbone::TriPlane), a.actaim_epochs),
+        (ModelRun::ActAim(Backbone::PointNet), a.pn2_epochs),
+        (ModelRun::Where2Act, a.where2act_epochs),
+    ] {
+        stages.time(&format!("train {}", run.name()), || {
+            let s = train_model(
                 &layout.shards(),
-                &layout.model_dir("autoencoder"),
-                &opts,
-                128,
+                &encoder,
+                &layout.model_dir(run.name()),
+                &options(TrainOptions::actaim(), epochs, seed),
+                run,
                 DeviceChoice::Cpu,
             )?;
             after_training(&s)
         })?;
     }
-    let seed = a.eval.seed;
-    stages.time("train actaim", || {
-        let opts = options(TrainOptions::actaim(), a.actaim_epochs, seed);
-        let s = train_actaim(
-            &layout.shards(),
-            &encoder,
-            &layout.model_dir("actaim"),
-            &opts,
-            Backbone::TriPlane,
-            DeviceChoice::Cpu,
-        )?;
-        after_training(&s)
-    })?;
-    stages.time("train actaim_pn2", || {
-        let opts = options(TrainOptions::actaim(), a.pn2_epochs, seed);
-        let s = train_actaim(
-            &layout.shards(),
-            &encoder,
-            &layout.model_dir("actaim_pn2"),
-            &opts,
-            Backbone::PointNet,
-            DeviceChoice::Cpu,
-        )?;
-        after_training(&s)
-    })?;
-    stages.time("train where2act", || {
-        let opts = options(TrainOptions::actaim(), a.where2act_epochs, seed);
-        let s = train_where2act(
-            &layout.shards(),
-            &encoder,
-            &layout.model_dir("where2act"),
-            &opts,
-            DeviceChoice::Cpu,
-        )?;
-        after_training(&s)
-    })?;
     stages.time("train goal", || {
         let opts = options(TrainOptions::actaim(), a.goal_epochs, seed);
         let s = train_goal(
