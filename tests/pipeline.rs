@@ -2,7 +2,8 @@
 //! coordinator and a worker collect (bootstrap, autoencoder published in
 //! between, labeled rounds), every model trains, the harness evaluates and
 //! the report is written with exactly the numbers the harness computed;
-//! rerun, the job resumes without redoing anything.
+//! the same seed gives the same outcomes; rerun, the job resumes without
+//! redoing anything.
 
 #![allow(clippy::unwrap_used)]
 
@@ -143,6 +144,16 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("unseen_states") || report.contains("Unseen states"));
     assert!(out.join("figures").read_dir().unwrap().count() >= 3);
+
+    // The same campaign and seed in another folder: the same outcomes,
+    // whichever worker wrote which shard.
+    let other = dir.path().join("other");
+    run(&other, &c);
+    assert_eq!(
+        std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap(),
+        std::fs::read_to_string(other.join("eval/outcomes.json")).unwrap(),
+        "same seed, different outcomes"
+    );
 
     // Rerun: every stage finds its work done.
     let before = std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap();

@@ -195,11 +195,11 @@ impl Dataset {
         let mut tasks = BTreeSet::new();
         let mut interactions = 0;
         for path in listed {
-            match ShardReader::open(&path).and_then(|r| r.tasks()) {
-                Ok(summaries) => {
+            match ShardReader::open(&path).and_then(|r| Ok((r.tasks()?, content_key(&r)))) {
+                Ok((summaries, key)) => {
                     interactions += summaries.iter().map(|t| t.interactions).sum::<u64>();
                     tasks.extend(summaries.into_iter().map(|t| t.task_id));
-                    shards.push(path);
+                    shards.push((key, path));
                 }
                 Err(e) => tracing::warn!(
                     shard = %path.display(),
@@ -213,6 +213,11 @@ impl Dataset {
                 dir.display()
             )));
         }
+        // File names say which worker wrote a shard, which depends on
+        // scheduling; the first action's id does not: the same campaign
+        // gives the same shard order, hence the same batches.
+        shards.sort();
+        let shards: Vec<PathBuf> = shards.into_iter().map(|(_, p)| p).collect();
         let tasks: Vec<String> = tasks.into_iter().collect();
         let validation_tasks = if config.validation_every == 0 || tasks.len() < 2 {
             BTreeSet::new()
@@ -404,6 +409,16 @@ fn read_shard(
         });
     }
     out
+}
+
+/// A shard's order key independent of its file name: the coordinator's id
+/// of its first action (`u64::MAX` if it holds none).
+fn content_key(reader: &ShardReader) -> u64 {
+    reader
+        .interactions()
+        .next()
+        .and_then(|r| r.ok())
+        .map_or(u64::MAX, |r| r.interaction.action_index)
 }
 
 /// BASELINE ONLY: each interaction's ground-truth success, by its index in
