@@ -31,9 +31,9 @@ impl RunLayout {
     pub fn model_dir(&self, name: &str) -> PathBuf {
         self.root.join(name)
     }
-    /// A model's checkpoint file.
+    /// A model's checkpoint file (the trainer's naming).
     pub fn checkpoint(&self, name: &str) -> PathBuf {
-        self.model_dir(name).join(format!("{name}.safetensors"))
+        actaim_trainer::checkpoint::Checkpoint::new(&self.model_dir(name), name).tensors
     }
     pub fn outcomes(&self) -> PathBuf {
         self.root.join("eval").join("outcomes.json")
@@ -178,11 +178,7 @@ pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
     let curves = ["autoencoder", "actaim", "actaim_pn2", "where2act", "goal"]
         .into_iter()
         .map(|name| {
-            let file = if name == "autoencoder" {
-                "losses.csv".to_string()
-            } else {
-                format!("{name}_losses.csv")
-            };
+            let file = actaim_trainer::train::curves_file(name);
             (name.to_string(), layout.model_dir(name).join(file))
         })
         .filter(|(_, p)| p.exists())

@@ -141,6 +141,16 @@ pub struct RunSummary {
 /// The encoder bundle's file name in a run folder.
 pub const ENCODER_FILE: &str = "encoder.safetensors";
 
+/// The loss-curve CSV a run named `run` writes in its folder
+/// (`losses.csv` for the autoencoder, `<run>_losses.csv` for the others).
+pub fn curves_file(run: &str) -> String {
+    if run == "autoencoder" {
+        "losses.csv".into()
+    } else {
+        format!("{run}_losses.csv")
+    }
+}
+
 fn prepare_out(out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).map_err(io(out))
 }
@@ -291,7 +301,7 @@ pub fn train_autoencoder(
         history: Vec::new(),
     };
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
-    let curves = out.join("losses.csv");
+    let curves = out.join(curves_file("autoencoder"));
     let bundle = out.join(ENCODER_FILE);
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
@@ -534,7 +544,7 @@ pub fn train_model(
         history: Vec::new(),
     };
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
-    let curves = out.join(format!("{name}_losses.csv"));
+    let curves = out.join(curves_file(name));
     let estimate = batches_estimate(&dataset);
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
@@ -707,7 +717,7 @@ pub fn train_goal(
         history: Vec::new(),
     };
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
-    let curves = out.join("goal_losses.csv");
+    let curves = out.join(curves_file("goal"));
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
             batches_estimate(&dataset),
