@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use actaim_shards::ShardDir;
 use common::{
-    Proc, campaign, encoder_file, start_coordinator, start_coordinator_on, start_worker, wait,
+    campaign, encoder_file, kill9, start_coordinator, start_coordinator_on, start_worker, wait,
 };
 
 const SMALL: &str = r#"
@@ -167,31 +167,17 @@ fn adaptive_rounds_raise_the_share_of_rare_modes() {
     );
 }
 
-/// The shard files the coordinator counts (ListShards), and the action ids
-/// in them.
-fn committed_action_counts(port: u16) -> BTreeMap<u64, usize> {
-    let rt = tokio::runtime::Runtime::new().unwrap();
-    let shards = rt.block_on(async {
-        let mut c = actaim_proto::v1::coordinator_client::CoordinatorClient::connect(format!(
-            "http://127.0.0.1:{port}"
-        ))
-        .await
-        .unwrap();
-        let mut req = tonic::Request::new(actaim_proto::v1::ListShardsRequest {});
-        req.metadata_mut()
-            .insert("authorization", "Bearer secret".parse().unwrap());
-        c.list_shards(req).await.unwrap().into_inner().shards
-    });
-    let mut counts = BTreeMap::new();
-    for s in shards {
-        let reader = actaim_shards::ShardReader::open(&s.location).unwrap();
-        for r in reader.interactions() {
-            *counts
-                .entry(r.unwrap().interaction.action_index)
-                .or_insert(0) += 1;
-        }
-    }
-    counts
+/// What the trainer's reader yields, both ways: from the coordinator's
+/// committed list and from the store folder itself; each action exactly
+/// once either way.
+fn assert_readers_exact(port: u16, shards: &Path, total: usize) {
+    let s3 = actaim_store::S3Options::default();
+    common::assert_exactly_once(&common::coordinator_counts(port, &s3), total, "coordinator list");
+    common::assert_exactly_once(
+        &common::store_counts(&shards.display().to_string(), &s3),
+        total,
+        "store folder",
+    );
 }
 
 const KILLS: &str = r#"
@@ -212,17 +198,15 @@ actions_per_round = 8
 
 const KILLS_TOTAL: usize = 3 * 2 * 2 * 2 * 8;
 
-fn kill9(p: &mut Proc) {
-    nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(p.0.id() as i32),
-        nix::sys::signal::Signal::SIGKILL,
-    )
-    .unwrap();
-    let _ = p.0.wait();
-}
-
+/// Committed (promoted) shards in a store folder.
 fn shard_files(dir: &Path) -> usize {
-    std::fs::read_dir(dir).map_or(0, |d| d.count())
+    std::fs::read_dir(dir).map_or(0, |d| {
+        d.filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.path().extension().is_some_and(|x| x == "mcap"))
+        })
+        .count()
+    })
 }
 
 #[test]
@@ -241,9 +225,7 @@ fn a_worker_killed_mid_batch_loses_nothing_and_duplicates_nothing() {
     kill9(&mut victim);
     let mut w = start_worker(port, &shards, "survivor");
     assert!(wait(&mut w, Duration::from_secs(300)).success());
-    let counts = committed_action_counts(port);
-    assert_eq!(counts.len(), KILLS_TOTAL, "lost interactions");
-    assert!(counts.values().all(|&n| n == 1), "duplicated interactions");
+    assert_readers_exact(port, &shards, KILLS_TOTAL);
 }
 
 #[test]
@@ -267,9 +249,7 @@ fn a_coordinator_killed_and_restarted_resumes_the_campaign() {
     assert_eq!(port, port2);
     assert!(wait(&mut w1, Duration::from_secs(300)).success());
     assert!(wait(&mut w2, Duration::from_secs(300)).success());
-    let counts = committed_action_counts(port);
-    assert_eq!(counts.len(), KILLS_TOTAL, "lost interactions");
-    assert!(counts.values().all(|&n| n == 1), "duplicated interactions");
+    assert_readers_exact(port, &shards, KILLS_TOTAL);
 }
 
 #[test]
@@ -297,15 +277,83 @@ fn sigterm_lets_a_worker_finish_its_batch_and_stop() {
     );
     let mut second = start_worker(port, &shards, "second");
     assert!(wait(&mut second, Duration::from_secs(300)).success());
-    let counts = committed_action_counts(port);
-    assert_eq!(counts.len(), KILLS_TOTAL);
-    assert!(counts.values().all(|&n| n == 1));
-    // Its batch was finished and committed, not left for the lease to expire.
-    assert!(
-        !shards.read_dir().unwrap().any(|e| e
-            .unwrap()
-            .path()
-            .extension()
-            .is_some_and(|x| x == "tmp"))
+    assert_readers_exact(port, &shards, KILLS_TOTAL);
+    // Its batch was finished, committed and promoted, not left for the
+    // lease to expire: nothing is pending.
+    let pending = shards.join(actaim_store::PENDING);
+    assert_eq!(
+        pending.read_dir().map_or(0, Iterator::count),
+        0,
+        "left in {}",
+        pending.display()
     );
+}
+
+const STORM: &str = r#"
+name = "storm"
+lambda = 0.001
+rounds = 3
+bootstrap_actions_per_task = 0
+max_batch = 8
+lease_timeout_s = 2.0
+[tasks]
+categories = ["storage_furniture", "door", "table"]
+instances = [0, 1]
+states = [0, 1]
+views = [2]
+[sampler]
+actions_per_round = 16
+"#;
+
+const STORM_TOTAL: usize = 3 * 2 * 2 * 3 * 16;
+
+/// The bug this guards against: a worker killed after its shard reached the
+/// store but before its commit was acknowledged left a shard the trainer
+/// read, while another worker redid the batch: the same action twice in the
+/// training data. Here a seeded schedule SIGKILLs workers and the
+/// coordinator at random moments (each restarted at once, workers under
+/// their own names), and what counts is what the trainer's reader yields.
+#[test]
+fn a_storm_of_sigkills_leaves_readers_exactly_the_committed_interactions() {
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), STORM);
+    let enc = encoder_file(dir.path());
+    let data = dir.path().join("data");
+    let (mut coord, port) = start_coordinator(&c, &data, &enc);
+    let shards = dir.path().join("shards");
+    let names = ["a", "b"];
+    let mut workers: Vec<_> = names.iter().map(|n| start_worker(port, &shards, n)).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let (mut worker_kills, mut coordinator_kills) = (0, 0);
+    let start = Instant::now();
+    let mut finished = [false; 2];
+    while !finished.iter().all(|f| *f) {
+        assert!(start.elapsed() < Duration::from_secs(600), "the campaign did not finish");
+        std::thread::sleep(Duration::from_millis(rng.random_range(150..900)));
+        for (i, w) in workers.iter_mut().enumerate() {
+            if let Some(status) = w.0.try_wait().unwrap() {
+                assert!(status.success(), "worker {} failed: {status}", names[i]);
+                finished[i] = true;
+            }
+        }
+        if finished.iter().any(|f| *f) || worker_kills + coordinator_kills >= 16 {
+            continue;
+        }
+        if rng.random_bool(0.8) {
+            let i = rng.random_range(0..workers.len());
+            kill9(&mut workers[i]);
+            workers[i] = start_worker(port, &shards, names[i]);
+            worker_kills += 1;
+        } else {
+            kill9(&mut coord);
+            std::thread::sleep(Duration::from_millis(rng.random_range(100..600)));
+            coord = start_coordinator_on(&c, &data, &enc, port).0;
+            coordinator_kills += 1;
+        }
+    }
+    eprintln!("storm: {worker_kills} worker and {coordinator_kills} coordinator SIGKILLs");
+    assert!(worker_kills >= 8 && coordinator_kills >= 1, "too few faults to mean anything");
+    assert_readers_exact(port, &shards, STORM_TOTAL);
+    drop(coord);
 }

@@ -26,7 +26,7 @@ pub mod records;
 pub mod service;
 pub mod store;
 
-pub use campaign::{Campaign, LeaseOutcome, ReportedResult, Status};
+pub use campaign::{Campaign, LeaseOutcome, Registered, ReportedResult, Status};
 pub use config::{CampaignConfig, TaskKey};
 pub use error::{Error, Result};
 pub use service::{Shared, serve};

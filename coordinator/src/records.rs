@@ -110,6 +110,10 @@ pub struct ShardRecord {
     pub interactions: u64,
     /// When, Unix ms.
     pub committed_unix_ms: i64,
+    /// SHA-256 of its bytes (hex), as the worker uploaded it; empty in
+    /// campaigns committed before checksums.
+    #[serde(default)]
+    pub sha256: String,
 }
 
 /// A registered worker.
@@ -123,6 +127,10 @@ pub struct WorkerRecord {
     pub threads: u32,
     /// Last request, Unix ms.
     pub last_seen_unix_ms: i64,
+    /// A later worker registered under the same name: this one is gone, and
+    /// nothing it sends counts any more.
+    #[serde(default)]
+    pub retired: bool,
 }
 
 /// Campaign-wide counters.

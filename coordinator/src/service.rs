@@ -97,9 +97,9 @@ impl Coordinator for CoordinatorService {
         req: Request<pb::RegisterWorkerRequest>,
     ) -> Result<Response<pb::RegisterWorkerResponse>, Status> {
         let r = req.into_inner();
-        let (worker_id, durable, settings, max_batch) = {
+        let (registered, durable, settings, max_batch) = {
             let mut c = self.shared.lock();
-            let (worker_id, durable) =
+            let (registered, durable) =
                 c.register_worker_deferred(&r.name, r.threads, now_unix_ms())?;
             let config = c.config();
             let settings = serde_json::json!({
@@ -107,15 +107,16 @@ impl Coordinator for CoordinatorService {
                 "lambda": config.lambda,
                 "campaign": config.name,
             });
-            (worker_id, durable, settings, config.max_batch)
+            (registered, durable, settings, config.max_batch)
         };
         // The id is handed out only once its record is on disk.
         durable.wait_async().await?;
-        tracing::info!(worker = %worker_id, name = %r.name, threads = r.threads, "worker registered");
+        tracing::info!(worker = %registered.id, name = %r.name, threads = r.threads, replaced = ?registered.predecessors, "worker registered");
         Ok(Response::new(pb::RegisterWorkerResponse {
-            worker_id,
+            worker_id: registered.id,
             settings_json: settings.to_string(),
             max_batch,
+            predecessors: registered.predecessors,
         }))
     }
 
@@ -226,6 +227,7 @@ impl Coordinator for CoordinatorService {
             r.bytes,
             r.interactions,
             &r.location,
+            &r.sha256,
             now_unix_ms(),
         );
         self.shared.plan_ready_rounds();
@@ -283,10 +285,10 @@ impl Coordinator for CoordinatorService {
         &self,
         _req: Request<pb::ListShardsRequest>,
     ) -> Result<Response<pb::ListShardsResponse>, Status> {
-        let shards = self
-            .shared
-            .lock()
-            .shards()
+        let (shards, durable) = self.shared.lock().shards_durable()?;
+        // Only what survives a crash is handed to readers.
+        durable.wait_async().await?;
+        let shards = shards
             .into_iter()
             .map(|s| pb::ShardInfo {
                 shard: s.shard,
@@ -295,6 +297,7 @@ impl Coordinator for CoordinatorService {
                 bytes: s.bytes,
                 interactions: s.interactions,
                 committed_unix_ms: s.committed_unix_ms,
+                sha256: s.sha256,
             })
             .collect();
         Ok(Response::new(pb::ListShardsResponse { shards }))

@@ -7,6 +7,9 @@ use actaim_coordinator::config::TaskSelection;
 use actaim_coordinator::{Campaign, CampaignConfig, Error, LeaseOutcome, ReportedResult};
 use actaim_objects::Category;
 
+/// A checksum the tests commit with (the coordinator checks its form only).
+const SHA: &str = "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef";
+
 fn tiny() -> CampaignConfig {
     let mut c = CampaignConfig {
         tasks: TaskSelection {
@@ -73,7 +76,7 @@ fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
     c.report(&w, boot.lease_id, &results(&boot, "s0", false), 3)
         .unwrap();
     assert_eq!(
-        c.commit_shard(&w, "s0", 100, 3, "/x/s0.mcap", 4).unwrap(),
+        c.commit_shard(&w, "s0", 100, 3, "/x/s0.mcap", SHA, 4).unwrap(),
         3
     );
     assert_eq!(c.status().phase, "waiting_for_encoder");
@@ -93,14 +96,14 @@ fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
         c.lease(&w, 8, 8).unwrap(),
         LeaseOutcome::RetryAfterMs(_)
     ));
-    c.commit_shard(&w, "s1", 100, 4, "/x/s1.mcap", 9).unwrap();
+    c.commit_shard(&w, "s1", 100, 4, "/x/s1.mcap", SHA, 9).unwrap();
     let r1 = lease(&mut c, &w, 10);
     assert_eq!(r1.actions.len(), 4);
     assert!(r1.actions.iter().all(|a| a.2 == 1));
     assert!(r1.actions.iter().any(|a| a.3), "round 1 draws from the GMM");
     c.report(&w, r1.lease_id, &results(&r1, "s2", false), 11)
         .unwrap();
-    c.commit_shard(&w, "s2", 100, 4, "/x/s2.mcap", 12).unwrap();
+    c.commit_shard(&w, "s2", 100, 4, "/x/s2.mcap", SHA, 12).unwrap();
     assert_eq!(c.lease(&w, 8, 13).unwrap(), LeaseOutcome::Done);
     let s = c.status();
     assert_eq!(
@@ -137,9 +140,9 @@ fn an_expired_lease_is_reissued_and_its_late_report_refused() {
     );
     c.report(&b, second.lease_id, &results(&second, "b0", true), 10_011)
         .unwrap();
-    assert_eq!(c.commit_shard(&b, "b0", 10, 4, "b0", 10_012).unwrap(), 4);
+    assert_eq!(c.commit_shard(&b, "b0", 10, 4, "b0", SHA, 10_012).unwrap(), 4);
     // a's shard of the same actions is refused: nothing counts twice.
-    assert!(c.commit_shard(&a, "a0", 10, 4, "a0", 10_013).is_err());
+    assert!(c.commit_shard(&a, "a0", 10, 4, "a0", SHA, 10_013).is_err());
     assert_eq!(c.status().actions_completed, 4);
 }
 
@@ -155,7 +158,7 @@ fn a_restart_resumes_with_nothing_lost_or_counted_twice() {
         let boot = lease(&mut c, &w, 2);
         c.report(&w, boot.lease_id, &results(&boot, "s0", false), 3)
             .unwrap();
-        c.commit_shard(&w, "s0", 1, 3, "s0", 4).unwrap();
+        c.commit_shard(&w, "s0", 1, 3, "s0", SHA, 4).unwrap();
         (w, c.status())
     };
     let c = Campaign::open(tiny(), dir.path()).unwrap();
@@ -205,7 +208,7 @@ fn bad_requests_say_what_is_wrong() {
         .to_string();
     assert!(e.contains("not in lease"), "{e}");
     assert!(matches!(
-        c.commit_shard(&w, "s", 1, 3, "s", 4),
+        c.commit_shard(&w, "s", 1, 3, "s", SHA, 4),
         Err(Error::FailedPrecondition(_))
     ));
 }
@@ -239,7 +242,7 @@ fn a_restart_forgets_leases_so_their_uncommitted_results_are_redone_once() {
         "{e}"
     );
     assert!(matches!(
-        c.commit_shard(&w, "s0", 1, 4, "s0", 5),
+        c.commit_shard(&w, "s0", 1, 4, "s0", SHA, 5),
         Err(Error::FailedPrecondition(_))
     ));
     // Its actions are handed out again, under a lease id never seen before.
@@ -251,7 +254,7 @@ fn a_restart_forgets_leases_so_their_uncommitted_results_are_redone_once() {
     );
     c.report(&w, again.lease_id, &results(&again, "s1", true), 7)
         .unwrap();
-    assert_eq!(c.commit_shard(&w, "s1", 1, 4, "s1", 8).unwrap(), 4);
+    assert_eq!(c.commit_shard(&w, "s1", 1, 4, "s1", SHA, 8).unwrap(), 4);
     assert_eq!(c.status().actions_completed, 4);
     // A committed shard and its counts survive the next restart together.
     drop(c);
@@ -273,7 +276,7 @@ fn a_refused_shard_ends_its_lease_and_frees_its_actions_at_once() {
     c.report(&w, l.lease_id, &results(&l, "s0", true), 3)
         .unwrap();
     // The file claims more interactions than were reported into it.
-    let e = c.commit_shard(&w, "s0", 1, 9, "s0", 4).unwrap_err();
+    let e = c.commit_shard(&w, "s0", 1, 9, "s0", SHA, 4).unwrap_err();
     assert!(e.to_string().contains("delete it"), "{e}");
     let again = lease(&mut c, &w, 5);
     assert_eq!(again.actions.len(), l.actions.len());
@@ -287,4 +290,52 @@ fn tiny_without_bootstrap() -> CampaignConfig {
     let mut config = tiny();
     config.bootstrap_actions_per_task = 0;
     config
+}
+
+#[test]
+fn a_worker_registering_under_its_name_again_retires_the_old_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = tiny();
+    config.bootstrap_actions_per_task = 0;
+    let mut c = Campaign::open(config, dir.path()).unwrap();
+    c.publish_encoder(vec![0]).unwrap();
+    let (old, _) = c.register_worker_deferred("host-1", 1, 0).unwrap();
+    assert!(old.predecessors.is_empty());
+    let obs = lease(&mut c, &old.id, 0);
+    c.report_observation(&old.id, obs.lease_id, &points(), &[2.0, 0.0, 1.0], 1)
+        .unwrap();
+    let first = lease(&mut c, &old.id, 2);
+    c.report(&old.id, first.lease_id, &results(&first, "o0", true), 3)
+        .unwrap();
+    // The old process died after reporting; its successor registers.
+    let (new, durable) = c.register_worker_deferred("host-1", 1, 4).unwrap();
+    durable.wait().unwrap();
+    assert_eq!(new.predecessors, vec![old.id.clone()]);
+    assert_eq!(c.status().workers, 1);
+    // The old one's late commit is refused, so its shard never counts...
+    let e = c
+        .commit_shard(&old.id, "o0", 10, 4, "o0", SHA, 5)
+        .unwrap_err();
+    assert!(
+        matches!(e, Error::FailedPrecondition(ref m) if m.contains("replaced")),
+        "{e}"
+    );
+    // ...and its actions are handed out again at once, with no deadline to
+    // wait for.
+    let again = lease(&mut c, &new.id, 6);
+    let ids = |l: &actaim_coordinator::campaign::GrantedLease| {
+        l.actions.iter().map(|x| x.0).collect::<Vec<_>>()
+    };
+    assert_eq!(ids(&again), ids(&first));
+    c.report(&new.id, again.lease_id, &results(&again, "n0", true), 7)
+        .unwrap();
+    assert_eq!(c.commit_shard(&new.id, "n0", 10, 4, "n0", SHA, 8).unwrap(), 4);
+    assert_eq!(c.status().actions_completed, 4);
+    // A third registration names both earlier ones.
+    let (third, _) = c.register_worker_deferred("host-1", 1, 9).unwrap();
+    assert_eq!(third.predecessors.len(), 2);
+    // An anonymous worker retires nobody.
+    let (a, _) = c.register_worker_deferred("", 1, 10).unwrap();
+    let (b, _) = c.register_worker_deferred("", 1, 10).unwrap();
+    assert!(a.predecessors.is_empty() && b.predecessors.is_empty());
 }

@@ -192,11 +192,26 @@ async fn bad_requests_get_their_codes_and_messages() {
             shard: "s9.mcap".into(),
             bytes: 10,
             interactions: 3,
-            location: "x".into(),
+            location: "s3://b/s9.mcap".into(),
+            sha256: "ab".repeat(32),
         }))
         .await
         .unwrap_err();
     assert_eq!(e.code(), Code::FailedPrecondition);
+    // A commit must name its object's checksum.
+    let e = c
+        .commit_shard(authed(pb::CommitShardRequest {
+            worker_id: w.clone(),
+            shard: "s9.mcap".into(),
+            bytes: 10,
+            interactions: 3,
+            location: "s3://b/s9.mcap".into(),
+            sha256: "not-a-checksum".into(),
+        }))
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), Code::InvalidArgument);
+    assert!(e.message().contains("sha256"), "{}", e.message());
     // Another worker's lease is a stale one for it.
     let other = c
         .register_worker(authed(pb::RegisterWorkerRequest {

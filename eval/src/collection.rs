@@ -3,9 +3,7 @@
 //! ones reached under random (round 0) versus adaptive (GMM) collection,
 //! the paper's Fig. 2. Reads the shards' evaluation-only channel.
 
-use std::path::Path;
-
-use actaim_shards::{ShardReader, committed_shards};
+use actaim_store::ShardSet;
 
 use crate::error::Result;
 use crate::outcome::CollectionStats;
@@ -13,22 +11,24 @@ use crate::outcome::CollectionStats;
 /// The round number the coordinator gives bootstrap actions.
 const BOOTSTRAP_ROUND: u32 = u32::MAX;
 
-/// Statistics over every committed shard under `shards`. A shard that cannot
-/// be read is skipped with a warning that names it.
+/// Statistics over every shard of `shards` (a folder's, a store's or a
+/// coordinator's committed shards). A shard that cannot be read is skipped
+/// with a warning that names it.
 ///
 /// # Errors
-/// If the folder cannot be listed.
-pub fn collection_stats(shards: &Path, campaign: &str) -> Result<CollectionStats> {
+/// None so far; kept for readers that may fail as a whole.
+pub fn collection_stats(shards: &ShardSet, campaign: &str) -> Result<CollectionStats> {
     let mut stats = CollectionStats {
         campaign: campaign.to_string(),
         ..CollectionStats::default()
     };
     let mut tasks = std::collections::BTreeSet::new();
-    for path in committed_shards(shards)? {
-        let reader = match ShardReader::open(&path) {
+    for entry in shards.entries() {
+        let path = &entry.url;
+        let reader = match shards.open(entry) {
             Ok(r) => r,
             Err(e) => {
-                tracing::warn!(shard = %path.display(), "skipping an unreadable shard: {e}");
+                tracing::warn!(shard = %path, "skipping an unreadable shard: {e}");
                 continue;
             }
         };
@@ -37,7 +37,7 @@ pub fn collection_stats(shards: &Path, campaign: &str) -> Result<CollectionStats
             let r = match record {
                 Ok(r) => r,
                 Err(e) => {
-                    tracing::warn!(shard = %path.display(), "shard is corrupt; skipping the rest: {e}");
+                    tracing::warn!(shard = %path, "shard is corrupt; skipping the rest: {e}");
                     break;
                 }
             };

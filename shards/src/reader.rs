@@ -47,11 +47,29 @@ pub struct GroundTruthRecord {
     pub ground_truth: GroundTruth,
 }
 
-/// A memory-mapped committed shard.
+/// A committed shard: memory-mapped from a file, or held in memory (fetched
+/// from an object store).
 pub struct ShardReader {
     path: PathBuf,
-    mmap: Mmap,
+    mmap: ShardBytes,
     summary: Summary,
+}
+
+/// A shard's bytes, wherever they came from.
+enum ShardBytes {
+    Mapped(Mmap),
+    Owned(bytes::Bytes),
+}
+
+impl std::ops::Deref for ShardBytes {
+    type Target = [u8];
+
+    fn deref(&self) -> &[u8] {
+        match self {
+            Self::Mapped(m) => m,
+            Self::Owned(b) => b,
+        }
+    }
 }
 
 /// Memory-maps `path` after checking it is a non-empty regular file that
@@ -91,6 +109,32 @@ impl ShardReader {
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref().to_owned();
         let mmap = map_shard(&path)?;
+        Self::new(path, ShardBytes::Mapped(mmap))
+    }
+
+    /// A committed shard held in memory; `name` (a path or URL) is what
+    /// errors and [`ShardReader::file_name`] name.
+    ///
+    /// # Errors
+    /// As [`ShardReader::open`].
+    pub fn from_bytes(name: impl Into<PathBuf>, data: bytes::Bytes) -> Result<Self> {
+        let path = name.into();
+        if data.is_empty() {
+            return Err(Error::NotAShard {
+                path,
+                reason: "empty object".to_owned(),
+            });
+        }
+        if !data.starts_with(MCAP_MAGIC) {
+            return Err(Error::NotAShard {
+                path,
+                reason: "wrong magic (not an MCAP file)".to_owned(),
+            });
+        }
+        Self::new(path, ShardBytes::Owned(data))
+    }
+
+    fn new(path: PathBuf, mmap: ShardBytes) -> Result<Self> {
         let truncated = |reason: String| Error::Truncated {
             path: path.clone(),
             reason,
@@ -126,6 +170,12 @@ impl ShardReader {
     #[must_use]
     pub fn bytes(&self) -> u64 {
         self.mmap.len() as u64
+    }
+
+    /// The shard's bytes, as stored (for checksums).
+    #[must_use]
+    pub fn raw(&self) -> &[u8] {
+        &self.mmap
     }
 
     /// The first and last message log times, ns, from the summary.

@@ -113,6 +113,25 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 format!("{:.1}", r.gmm_refit_ms),
                 "<= 20".into(),
             ]);
+            t.add_row([
+                "labeled interactions / s, one worker core, to S3 (loopback)".to_string(),
+                format!(
+                    "{:.0} ({:.0} % of the folder's)",
+                    r.s3_interactions_per_s_per_core,
+                    100.0 * r.s3_vs_folder
+                ),
+                ">= 90 %".into(),
+            ]);
+            t.add_row([
+                "trainer loader from S3 via the coordinator's list (samples / s)".to_string(),
+                format!(
+                    "{:.0} ({:.1}x the training step's {:.0})",
+                    r.s3_loader_samples_per_s,
+                    r.s3_loader_headroom,
+                    r.training_step_samples_per_s
+                ),
+                ">= 10x".into(),
+            ]);
             println!("{t}");
             println!(
                 "{} interactions per end-to-end run (process start and task set-up included)",

@@ -31,6 +31,17 @@ pub struct CollectBench {
     pub gmm_refit_ms: f64,
     /// Interactions per end-to-end run.
     pub interactions_per_run: u64,
+    /// The one-worker rate writing to S3 (SeaweedFS on loopback), same run.
+    pub s3_interactions_per_s_per_core: f64,
+    /// S3 rate over the folder rate.
+    pub s3_vs_folder: f64,
+    /// The trainer's loader over the S3 campaign, read via the
+    /// coordinator's list (fetch, checksum, decode, shuffle, batch).
+    pub s3_loader_samples_per_s: f64,
+    /// The ActAIM training step on the same batches, samples/s.
+    pub training_step_samples_per_s: f64,
+    /// Loader over training step.
+    pub s3_loader_headroom: f64,
 }
 
 fn bench_campaign(tasks: usize) -> anyhow::Result<CampaignConfig> {
@@ -62,17 +73,34 @@ pub fn collect_shards(dir: &Path) -> anyhow::Result<std::path::PathBuf> {
         .worker_threads(2)
         .enable_all()
         .build()?;
-    end_to_end(&rt, dir, 2)?;
-    Ok(dir.join("shards"))
+    let shards = dir.join("shards");
+    end_to_end(&rt, dir, 2, &Store::folder(&shards))?;
+    Ok(shards)
+}
+
+/// Where an end-to-end run's workers write.
+struct Store {
+    url: String,
+    env: Vec<(&'static str, String)>,
+}
+
+impl Store {
+    fn folder(dir: &Path) -> Self {
+        Self {
+            url: dir.display().to_string(),
+            env: Vec::new(),
+        }
+    }
 }
 
 /// One end-to-end run with `workers` single-threaded worker processes;
-/// returns (interactions, seconds).
+/// returns (interactions, seconds, the committed shards).
 fn end_to_end(
     rt: &tokio::runtime::Runtime,
     dir: &Path,
     workers: usize,
-) -> anyhow::Result<(u64, f64)> {
+    store: &Store,
+) -> anyhow::Result<(u64, f64, Vec<actaim_store::ShardEntry>)> {
     let config = bench_campaign(36)?;
     let shared = Shared::new(Campaign::open(config, &dir.join("coordinator"))?);
     shared.lock().publish_encoder(random_encoder_bytes()?)?;
@@ -97,13 +125,9 @@ fn end_to_end(
                     "--coordinator",
                     &format!("http://127.0.0.1:{port}"),
                 ])
-                .args([
-                    "--out",
-                    &dir.join("shards").display().to_string(),
-                    "--threads",
-                    "1",
-                ])
+                .args(["--store", &store.url, "--threads", "1"])
                 .args(["--name", &format!("bench-{i}")])
+                .envs(store.env.iter().map(|(k, v)| (*k, v.as_str())))
                 .env("ACTAIM_TOKEN", TOKEN)
                 .env("RUST_LOG", "error")
                 .stdout(Stdio::null())
@@ -116,8 +140,19 @@ fn end_to_end(
     }
     let seconds = start.elapsed().as_secs_f64();
     let done = shared.lock().status().actions_completed;
+    let committed = shared
+        .lock()
+        .shards()
+        .into_iter()
+        .map(|s| actaim_store::ShardEntry {
+            name: s.shard,
+            url: s.location,
+            bytes: Some(s.bytes),
+            sha256: Some(s.sha256),
+        })
+        .collect();
     let _ = stop_tx.send(());
-    Ok((done, seconds))
+    Ok((done, seconds, committed))
 }
 
 /// 64 simulated workers run the worker's protocol (lease, report fake
@@ -212,10 +247,11 @@ fn lease_latencies(
                     .await?;
                     c.commit_shard(pb::CommitShardRequest {
                         worker_id: id.clone(),
+                        location: format!("s3://bench/{shard}"),
                         shard,
                         bytes: 1,
                         interactions: n,
-                        location: String::new(),
+                        sha256: "0".repeat(64),
                     })
                     .await?;
                 }
@@ -268,10 +304,25 @@ pub fn run() -> anyhow::Result<CollectBench> {
         .build()?;
     let gmm = gmm_refit_ms()?;
     let dir = tempfile::tempdir()?;
-    let (n1, s1) = end_to_end(&rt, &dir.path().join("one"), 1)?;
-    let (n2, s2) = end_to_end(&rt, &dir.path().join("two"), 2)?;
+    let one = dir.path().join("one");
+    let (n1, s1, _) = end_to_end(&rt, &one, 1, &Store::folder(&one.join("shards")))?;
+    let two = dir.path().join("two");
+    let (n2, s2, _) = end_to_end(&rt, &two, 2, &Store::folder(&two.join("shards")))?;
     let rate1 = n1 as f64 / s1;
     let rate2 = n2 as f64 / s2;
+    // The same one-worker run into a real S3 store on loopback.
+    let s3 = actaim_store::seaweed::SeaweedFs::start(&dir.path().join("seaweedfs"))
+        .map_err(|e| anyhow::anyhow!("starting SeaweedFS: {e}"))?;
+    s3.create_bucket("bench")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let s3_store = Store {
+        url: "s3://bench/one".into(),
+        env: s3.env(),
+    };
+    let (n3, s3_s, committed) = end_to_end(&rt, &dir.path().join("s3"), 1, &s3_store)?;
+    let rate_s3 = n3 as f64 / s3_s;
+    let set = actaim_store::ShardSet::from_entries(committed, "the bench's coordinator", &s3.s3_options());
+    let (loader, step) = actaim_trainer::bench::loader_against_step(std::sync::Arc::new(set))?;
     let mut lat = lease_latencies(&rt, &dir.path().join("leases"), rate1)?;
     lat.sort_by(f64::total_cmp);
     Ok(CollectBench {
@@ -281,5 +332,10 @@ pub fn run() -> anyhow::Result<CollectBench> {
         lease_p50_ms: percentile(&lat, 0.5),
         gmm_refit_ms: gmm,
         interactions_per_run: n1,
+        s3_interactions_per_s_per_core: rate_s3,
+        s3_vs_folder: rate_s3 / rate1,
+        s3_loader_samples_per_s: loader,
+        training_step_samples_per_s: step,
+        s3_loader_headroom: loader / step,
     })
 }

@@ -14,6 +14,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::RngCore;
 
+use super::store::S3Args;
 use super::token::TokenArgs;
 
 #[derive(Args, Debug)]
@@ -42,17 +43,39 @@ pub struct WorkerArgs {
     /// Coordinator URL.
     #[arg(long, default_value = "http://127.0.0.1:50051")]
     coordinator: String,
-    /// Folder for shards.
+    /// The shard store: a folder, file:///abs/dir or s3://bucket/prefix
+    /// (default: the folder --out).
+    #[arg(long)]
+    store: Option<String>,
+    /// Folder for shards when no --store is given.
     #[arg(long, default_value = "runs/default/shards")]
     out: PathBuf,
+    /// Local folder for shards before their upload to an S3 store
+    /// (default: per worker name under the system's temporary folder).
+    #[arg(long)]
+    spool: Option<PathBuf>,
+    #[command(flatten)]
+    s3: S3Args,
     /// Simulation threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// A name for logs.
-    #[arg(long, default_value = "worker")]
-    name: String,
+    /// The worker's identity, unique per campaign (default: the host
+    /// name). A worker started under the name of one that died replaces
+    /// it and settles what it left in the store.
+    #[arg(long)]
+    name: Option<String>,
     #[command(flatten)]
     token: TokenArgs,
+}
+
+/// This machine's host name (what a container or pod is called).
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .map(|h| h.trim().to_owned())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "worker".to_owned())
 }
 
 #[derive(Args, Debug)]
@@ -139,11 +162,17 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
 
 pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
     let token = a.token.token()?;
-    let mut options = WorkerOptions::new(&a.coordinator, a.out.clone());
+    let store = a
+        .store
+        .clone()
+        .unwrap_or_else(|| a.out.display().to_string());
+    let mut options = WorkerOptions::new(&a.coordinator, store);
+    options.s3 = a.s3.options();
+    options.spool = a.spool.clone();
     if let Some(t) = a.threads {
         options.threads = t.max(1);
     }
-    options.name = a.name.clone();
+    options.name = a.name.clone().unwrap_or_else(host_name);
     options.token = token;
     let stop = Arc::new(AtomicBool::new(false));
     let rt = runtime()?;

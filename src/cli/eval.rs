@@ -144,6 +144,12 @@ pub struct ReportArgs {
     /// The campaign's name, for the report.
     #[arg(long, default_value = "pipeline")]
     pub campaign: String,
+    /// Where the collection statistics read the shards from: a folder or
+    /// store URL (default: the run folder's shards/).
+    #[arg(long)]
+    pub shards: Option<String>,
+    #[command(flatten)]
+    pub s3: super::store::S3Args,
 }
 
 /// The machine, in words, for the report.
@@ -174,7 +180,13 @@ pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
     })?;
     let outcomes: OutcomesFile =
         serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    let collection = actaim_eval::collection::collection_stats(&layout.shards(), &a.campaign)?;
+    let source = a
+        .shards
+        .clone()
+        .unwrap_or_else(|| layout.shards().display().to_string());
+    let shards = actaim_store::ShardSet::from_store(&source, &a.s3.options())
+        .with_context(|| format!("listing the shards of {source}"))?;
+    let collection = actaim_eval::collection::collection_stats(&shards, &a.campaign)?;
     let curves = ["autoencoder", "actaim", "actaim_pn2", "where2act", "goal"]
         .into_iter()
         .map(|name| {

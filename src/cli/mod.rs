@@ -10,6 +10,7 @@ mod run;
 mod select;
 mod shards;
 mod sheet;
+mod store;
 mod survey;
 mod token;
 mod train;

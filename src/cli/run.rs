@@ -114,6 +114,17 @@ fn options(base: TrainOptions, epochs: u32, seed: u64) -> TrainOptions {
     }
 }
 
+/// The run folder's committed shards (the main job stays on its folder).
+fn folder_shards(layout: &RunLayout) -> anyhow::Result<actaim_trainer::data::Shards> {
+    let dir = layout.shards();
+    let set = actaim_store::ShardSet::from_store(
+        &dir.display().to_string(),
+        &actaim_store::S3Options::default(),
+    )
+    .with_context(|| format!("listing the shards in {}", dir.display()))?;
+    Ok(std::sync::Arc::new(set))
+}
+
 fn after_training(s: &RunSummary) -> anyhow::Result<()> {
     let png = super::train::plot_curves(s)?;
     super::train::print_summary(s, &png);
@@ -128,7 +139,7 @@ fn bootstrap_encoder(
 ) -> anyhow::Result<()> {
     let opts = options(TrainOptions::autoencoder(), a.ae_epochs, a.eval.seed);
     let s = train_autoencoder(
-        &layout.shards(),
+        &folder_shards(layout)?,
         &layout.model_dir("autoencoder"),
         &opts,
         128,
@@ -183,7 +194,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     ] {
         stages.time(&format!("train {}", run.name()), || {
             let s = train_model(
-                &layout.shards(),
+                &folder_shards(&layout)?,
                 &encoder,
                 &layout.model_dir(run.name()),
                 &options(TrainOptions::actaim(), epochs, seed),
@@ -197,7 +208,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         let opts = options(TrainOptions::actaim(), a.goal_epochs, seed);
         let s = train_goal(
             &layout.checkpoint("actaim"),
-            &layout.shards(),
+            &folder_shards(&layout)?,
             &layout.model_dir("goal"),
             &opts,
             DeviceChoice::Cpu,
@@ -223,6 +234,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let report = super::eval::report(&ReportArgs {
         run: a.out.clone(),
         campaign,
+        shards: None,
+        s3: super::store::S3Args::default(),
     })?;
     print_table(&a.out.join("metrics.json"))?;
     println!(

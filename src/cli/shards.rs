@@ -1,34 +1,73 @@
-//! `actaim shards`: look into MCAP shards, and recover one cut short.
+//! `actaim shards`: look into MCAP shards, recover one cut short, and
+//! collect a store's garbage; each takes a local path or a store URL.
 
-use std::path::PathBuf;
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
 
 use actaim_shards::{inspect, recover};
+use actaim_store::{Location, S3Options, ShardStore, split_object_url};
+use anyhow::Context;
 use clap::Subcommand;
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+
+use super::store::{S3Args, committed_list};
+use super::token::TokenArgs;
 
 #[derive(Subcommand, Debug)]
 pub enum ShardsCommand {
     /// Interactions per task, label balance, sizes, time range.
     Inspect {
-        /// A shard file or a folder of committed shards.
-        path: PathBuf,
+        /// A shard or a store of committed shards: a path, file:// or s3://
+        /// URL (of one object, or of a store).
+        path: String,
         /// One JSON object instead of the tables.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        s3: S3Args,
     },
     /// Copy every complete interaction of a shard cut short by a crash.
     Recover {
-        /// The damaged shard.
-        input: PathBuf,
-        /// The recovered shard to write.
+        /// The damaged shard: a path or an object URL.
+        input: String,
+        /// The recovered shard to write (a local file).
         output: PathBuf,
+        #[command(flatten)]
+        s3: S3Args,
+    },
+    /// List the objects of a store that no shard committed at the
+    /// coordinator names (uploads of workers killed before their commit),
+    /// and committed shards still waiting under pending/; with --delete,
+    /// remove the former and promote the latter.
+    Gc {
+        /// The coordinator whose committed list is the truth.
+        #[arg(long)]
+        coordinator: String,
+        /// The store: a folder, file:///abs/dir or s3://bucket/prefix.
+        #[arg(long)]
+        store: String,
+        /// Remove the orphans and promote committed shards left pending.
+        #[arg(long)]
+        delete: bool,
+        /// Leave pending uploads younger than this alone (a live worker
+        /// may be about to commit them).
+        #[arg(long, default_value_t = 900)]
+        min_age_s: u64,
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        s3: S3Args,
+        #[command(flatten)]
+        token: TokenArgs,
     },
 }
 
 pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
     match cmd {
-        ShardsCommand::Inspect { path, json } => {
-            let r = inspect(&path)?;
+        ShardsCommand::Inspect { path, json, s3 } => {
+            let local = Local::of(&path, &s3.options())?;
+            let r = inspect(local.path())?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
@@ -62,14 +101,15 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        ShardsCommand::Recover { input, output } => {
-            let r = recover(&input, &output)?;
+        ShardsCommand::Recover { input, output, s3 } => {
+            let local = Local::of(&input, &s3.options())?;
+            let r = recover(local.path(), &output)?;
             println!(
                 "recovered {} interactions and {} task observations ({} messages) from {} into {}; {} incomplete groups dropped{}",
                 r.interactions,
                 r.tasks,
                 r.messages,
-                input.display(),
+                input,
                 output.display(),
                 r.dropped_groups,
                 r.stopped_at
@@ -78,5 +118,193 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        ShardsCommand::Gc {
+            coordinator,
+            store,
+            delete,
+            min_age_s,
+            json,
+            s3,
+            token,
+        } => gc(&GcArgs {
+            coordinator: &coordinator,
+            store: &store,
+            delete,
+            min_age_s,
+            json,
+            s3: s3.options(),
+            token: token.token()?,
+        }),
     }
+}
+
+/// A shard or store as a local path: itself, or a copy fetched into a
+/// temporary folder (kept while this lives).
+struct Local {
+    path: PathBuf,
+    _tmp: Option<tempfile::TempDir>,
+}
+
+impl Local {
+    fn of(text: &str, s3: &S3Options) -> anyhow::Result<Self> {
+        if let Location::Folder(path) = Location::parse(text)? {
+            return Ok(Self { path, _tmp: None });
+        }
+        let tmp = tempfile::tempdir().context("a temporary folder for the fetched shards")?;
+        let rt = runtime()?;
+        let path = rt.block_on(async {
+            if text.ends_with(".mcap") {
+                let (root, name) = split_object_url(text)?;
+                let store = ShardStore::open(&root, s3)?;
+                let file = tmp.path().join(&name);
+                let bytes = store.get(&name).await?;
+                std::fs::write(&file, &bytes).with_context(|| format!("writing {}", file.display()))?;
+                return anyhow::Ok(file);
+            }
+            let store = ShardStore::open(text, s3)?;
+            store.check(false).await?;
+            for o in store.list().await?.committed {
+                let bytes = store.get(&o.name).await?;
+                let file = tmp.path().join(&o.name);
+                std::fs::write(&file, &bytes).with_context(|| format!("writing {}", file.display()))?;
+            }
+            anyhow::Ok(tmp.path().to_path_buf())
+        })?;
+        Ok(Self {
+            path,
+            _tmp: Some(tmp),
+        })
+    }
+
+    fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("starting the async runtime")
+}
+
+struct GcArgs<'a> {
+    coordinator: &'a str,
+    store: &'a str,
+    delete: bool,
+    min_age_s: u64,
+    json: bool,
+    s3: S3Options,
+    token: Option<String>,
+}
+
+/// One object `gc` has a word about.
+#[derive(serde::Serialize)]
+struct GcRow {
+    url: String,
+    bytes: u64,
+    age_s: u64,
+    /// orphan, pending-young, committed-pending.
+    verdict: &'static str,
+    /// What --delete did.
+    done: Option<&'static str>,
+}
+
+fn gc(a: &GcArgs) -> anyhow::Result<()> {
+    let committed: BTreeSet<String> = committed_list(a.coordinator, a.token.clone())?
+        .into_iter()
+        .map(|e| e.url)
+        .collect();
+    let rt = runtime()?;
+    let (rows, kept) = rt.block_on(async {
+        let store = ShardStore::open(a.store, &a.s3)?;
+        store.check(a.delete).await?;
+        let listing = store.list().await?;
+        let mut rows = Vec::new();
+        let mut kept = 0u64;
+        for o in &listing.committed {
+            if committed.contains(&o.url) {
+                kept += 1;
+                continue;
+            }
+            let done = if a.delete {
+                store.delete_committed(&o.name).await?;
+                Some("deleted")
+            } else {
+                None
+            };
+            rows.push(GcRow {
+                url: o.url.clone(),
+                bytes: o.bytes,
+                age_s: o.age_s,
+                verdict: "orphan",
+                done,
+            });
+        }
+        for o in &listing.pending {
+            let (verdict, done) = if committed.contains(&store.object_url(&o.name)) {
+                let done = if a.delete {
+                    store.promote(&o.name).await?;
+                    Some("promoted")
+                } else {
+                    None
+                };
+                ("committed-pending", done)
+            } else if o.age_s < a.min_age_s {
+                ("pending-young", None)
+            } else {
+                let done = if a.delete {
+                    store.delete_pending(&o.name).await?;
+                    Some("deleted")
+                } else {
+                    None
+                };
+                ("orphan", done)
+            };
+            rows.push(GcRow {
+                url: o.url.clone(),
+                bytes: o.bytes,
+                age_s: o.age_s,
+                verdict,
+                done,
+            });
+        }
+        anyhow::Ok((rows, kept))
+    })?;
+    let orphans = rows.iter().filter(|r| r.verdict == "orphan").count();
+    if a.json {
+        let v = serde_json::json!({
+            "store": a.store,
+            "committed_in_place": kept,
+            "orphans": orphans,
+            "objects": rows,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let mut t = Table::new();
+    t.load_preset(UTF8_FULL_CONDENSED);
+    t.set_header(["object", "bytes", "age (s)", "verdict", "done"]);
+    for r in &rows {
+        t.add_row([
+            r.url.clone(),
+            r.bytes.to_string(),
+            r.age_s.to_string(),
+            r.verdict.to_owned(),
+            r.done.unwrap_or("-").to_owned(),
+        ]);
+    }
+    if !rows.is_empty() {
+        println!("{t}");
+    }
+    println!(
+        "{kept} committed shards in place; {orphans} orphans{}",
+        if a.delete || orphans == 0 {
+            ""
+        } else {
+            " (rerun with --delete to remove them)"
+        }
+    );
+    Ok(())
 }

@@ -13,6 +13,7 @@ use actaim_trainer::train::{
 use anyhow::Context;
 use clap::{Args, Subcommand};
 
+use super::store::ShardsArgs;
 use super::token::TokenArgs;
 
 /// The runs.
@@ -69,9 +70,8 @@ impl Common {
 /// `actaim train autoencoder`.
 #[derive(Args, Debug)]
 pub struct AutoencoderArgs {
-    /// Folder of committed shards.
-    #[arg(long)]
-    shards: PathBuf,
+    #[command(flatten)]
+    shards: ShardsArgs,
     /// Run folder (checkpoint, curves, encoder bundle).
     #[arg(long)]
     out: PathBuf,
@@ -87,9 +87,8 @@ pub struct AutoencoderArgs {
 /// `actaim train actaim`.
 #[derive(Args, Debug)]
 pub struct ActaimArgs {
-    /// Folder of committed shards.
-    #[arg(long)]
-    shards: PathBuf,
+    #[command(flatten)]
+    shards: ShardsArgs,
     /// The encoder bundle (an autoencoder run's encoder.safetensors).
     #[arg(long)]
     encoder: PathBuf,
@@ -101,6 +100,8 @@ pub struct ActaimArgs {
     #[arg(long)]
     pointnet: bool,
     #[command(flatten)]
+    token: TokenArgs,
+    #[command(flatten)]
     common: Common,
 }
 
@@ -110,12 +111,13 @@ pub struct GoalArgs {
     /// A trained model's checkpoint (`actaim.safetensors` of its run folder).
     #[arg(long)]
     checkpoint: PathBuf,
-    /// Folder of committed shards.
-    #[arg(long)]
-    shards: PathBuf,
+    #[command(flatten)]
+    shards: ShardsArgs,
     /// Run folder.
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    token: TokenArgs,
     #[command(flatten)]
     common: Common,
 }
@@ -125,7 +127,8 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
     let summary = match c {
         TrainCommand::Autoencoder(a) => {
             let options = a.common.options(TrainOptions::autoencoder());
-            let s = train_autoencoder(&a.shards, &a.out, &options, 128, a.common.device)?;
+            let shards = a.shards.set(&a.token)?;
+            let s = train_autoencoder(&shards, &a.out, &options, 128, a.common.device)?;
             if let Some(url) = &a.publish {
                 let version = publish(url, a.token.token()?, &s.encoder)?;
                 println!(
@@ -143,7 +146,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
                 Backbone::TriPlane
             };
             train_actaim(
-                &a.shards,
+                &a.shards.set(&a.token)?,
                 &a.encoder,
                 &a.out,
                 &options,
@@ -158,14 +161,16 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
                 );
             }
             let options = a.common.options(TrainOptions::actaim());
-            train_where2act(&a.shards, &a.encoder, &a.out, &options, a.common.device)?
+            let shards = a.shards.set(&a.token)?;
+            train_where2act(&shards, &a.encoder, &a.out, &options, a.common.device)?
         }
         TrainCommand::Goal(a) => {
             let options = a.common.options(TrainOptions {
                 epochs: 4,
                 ..TrainOptions::actaim()
             });
-            train_goal(&a.checkpoint, &a.shards, &a.out, &options, a.common.device)?
+            let shards = a.shards.set(&a.token)?;
+            train_goal(&a.checkpoint, &shards, &a.out, &options, a.common.device)?
         }
     };
     let png = plot_curves(&summary)?;

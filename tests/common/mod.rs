@@ -127,3 +127,110 @@ pub fn wait(child: &mut Proc, limit: Duration) -> std::process::ExitStatus {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+pub mod seaweed;
+
+/// Starts a worker writing to the store at `store` (a folder or a URL),
+/// with extra environment (S3 credentials, failpoints).
+pub fn start_worker_to(port: u16, store: &str, name: &str, env: &[(&str, String)]) -> Proc {
+    let mut c = Command::new(BIN);
+    c.args([
+        "worker",
+        "--coordinator",
+        &format!("http://127.0.0.1:{port}"),
+        "--store",
+        store,
+    ])
+    .args(["--threads", "1", "--name", name])
+    .env("ACTAIM_TOKEN", "secret")
+    .env("RUST_LOG", "warn")
+    .stdout(Stdio::null());
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    Proc(c.spawn().unwrap())
+}
+
+/// The coordinator's committed list, as readers get it.
+pub fn committed_entries(port: u16) -> Vec<actaim_store::ShardEntry> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let shards = rt.block_on(async {
+        let mut c = actaim_proto::v1::coordinator_client::CoordinatorClient::connect(format!(
+            "http://127.0.0.1:{port}"
+        ))
+        .await
+        .unwrap();
+        let mut req = tonic::Request::new(actaim_proto::v1::ListShardsRequest {});
+        req.metadata_mut()
+            .insert("authorization", "Bearer secret".parse().unwrap());
+        c.list_shards(req).await.unwrap().into_inner().shards
+    });
+    shards
+        .into_iter()
+        .map(|s| actaim_store::ShardEntry {
+            name: s.shard,
+            url: s.location,
+            bytes: Some(s.bytes),
+            sha256: Some(s.sha256),
+        })
+        .collect()
+}
+
+/// How many times the trainer's reader yields each action id: every
+/// sample of every split, labeled or not.
+pub fn reader_counts(set: actaim_store::ShardSet) -> std::collections::BTreeMap<u64, usize> {
+    use actaim_trainer::data::{Dataset, Labels, LoaderConfig, Split};
+    let input = actaim_encoder::EncoderDescription::default_for(128, 128)
+        .unwrap()
+        .input;
+    let config = LoaderConfig {
+        validation_every: 0,
+        ..LoaderConfig::default()
+    };
+    let ds = Dataset::open(std::sync::Arc::new(set), input, config).unwrap();
+    let mut counts = std::collections::BTreeMap::new();
+    for s in ds.samples(Split::All, Labels::Any) {
+        *counts.entry(s.action_id).or_insert(0) += 1;
+    }
+    counts
+}
+
+/// What the trainer's reader yields from the committed shards of a store.
+pub fn store_counts(
+    store: &str,
+    s3: &actaim_store::S3Options,
+) -> std::collections::BTreeMap<u64, usize> {
+    reader_counts(actaim_store::ShardSet::from_store(store, s3).unwrap())
+}
+
+/// What the trainer's reader yields from a coordinator's committed list.
+pub fn coordinator_counts(
+    port: u16,
+    s3: &actaim_store::S3Options,
+) -> std::collections::BTreeMap<u64, usize> {
+    reader_counts(actaim_store::ShardSet::from_entries(
+        committed_entries(port),
+        "the coordinator",
+        s3,
+    ))
+}
+
+/// Asserts that every one of `total` actions is yielded exactly once.
+pub fn assert_exactly_once(counts: &std::collections::BTreeMap<u64, usize>, total: usize, what: &str) {
+    let twice: Vec<_> = counts.iter().filter(|(_, n)| **n > 1).collect();
+    assert!(twice.is_empty(), "{what}: actions present more than once: {twice:?}");
+    assert_eq!(counts.len(), total, "{what}: actions lost");
+}
+
+/// SIGKILL, then reap.
+pub fn kill9(p: &mut Proc) {
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(p.0.id() as i32),
+        nix::sys::signal::Signal::SIGKILL,
+    )
+    .unwrap();
+    let _ = p.0.wait();
+}

@@ -112,6 +112,25 @@ fn loader_rate(dataset: &Dataset) -> f64 {
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// The loader over `shards` against the ActAIM training step on its own
+/// batches, in one run: (loader samples/s, training samples/s).
+///
+/// # Errors
+/// If the shards hold no labeled batch, or libtorch fails.
+pub fn loader_against_step(shards: crate::data::Shards) -> Result<(f64, f64)> {
+    let input = EncoderDescription::default_for(128, 128)?.input;
+    let dataset = Dataset::open(
+        shards,
+        input,
+        LoaderConfig {
+            batch_size: 64,
+            validation_every: 0,
+            ..LoaderConfig::default()
+        },
+    )?;
+    Ok((loader_rate(&dataset), actaim_rate(&dataset)?))
+}
+
 /// The venv python that libtorch came from (`.libtorch` -> `<root>/libtorch`,
 /// python in `<root>/venv`).
 fn torch_python(repo_root: &Path) -> Result<std::path::PathBuf> {
@@ -157,7 +176,7 @@ fn pytorch_ae_rate(repo_root: &Path) -> Result<f64> {
 /// If the shards cannot be read or PyTorch cannot be run.
 pub fn run(shards: &Path, repo_root: &Path) -> Result<TrainBench> {
     let input = EncoderDescription::default_for(128, 128)?.input;
-    let dataset = Dataset::open(
+    let dataset = Dataset::open_folder(
         shards,
         input,
         LoaderConfig {

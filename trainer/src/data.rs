@@ -1,5 +1,7 @@
-//! The dataset over committed shards: streaming reads in a seeded shard
-//! order, decoding on worker threads, a shuffle buffer, and batches of
+//! The dataset over committed shards (of a folder, an S3 store, or a
+//! coordinator's list): streaming reads in a seeded shard order, fetching
+//! and decoding on worker threads ahead of training, a shuffle buffer, and
+//! batches of
 //! (task observation, depth after, action, label) with a task-level
 //! train/validation split.
 //!
@@ -11,18 +13,22 @@
 //! channel and the reader used here never decodes it.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, sync_channel};
 
 use actaim_encoder::{InputSpec, preprocess};
-use actaim_shards::{ShardReader, TaskObservation, committed_shards};
+use actaim_shards::{ShardReader, TaskObservation};
+use actaim_store::{S3Options, ShardEntry, ShardSet};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+
+/// The shards a dataset reads, shared with its decoding threads.
+pub type Shards = Arc<ShardSet>;
 
 /// One task's observation, prepared once and shared by its samples.
 #[derive(Debug)]
@@ -57,6 +63,8 @@ pub struct Sample {
     pub label: bool,
     /// False for bootstrap interactions, collected before any encoder.
     pub labeled: bool,
+    /// The coordinator's id of the action (what exactly-once is about).
+    pub action_id: u64,
 }
 
 /// A batch: samples grouped so that each task's observation appears once.
@@ -170,10 +178,12 @@ impl Default for LoaderConfig {
     }
 }
 
-/// The committed shards of a folder, their tasks and the split.
+/// The committed shards of a folder, a store or a coordinator's list,
+/// their tasks and the split.
 #[derive(Clone, Debug)]
 pub struct Dataset {
-    shards: Vec<PathBuf>,
+    set: Arc<ShardSet>,
+    shards: Vec<ShardEntry>,
     validation_tasks: Arc<BTreeSet<String>>,
     tasks: Vec<String>,
     interactions: u64,
@@ -182,42 +192,66 @@ pub struct Dataset {
 }
 
 impl Dataset {
-    /// Lists the committed shards under `dir` and their tasks. A shard that
-    /// cannot be opened is skipped with a warning that names it.
+    /// The committed shards of the folder `dir` (see [`Dataset::open`]).
     ///
     /// # Errors
-    /// [`Error::Data`] if the folder cannot be listed or holds no readable
-    /// shard.
-    pub fn open(dir: &Path, input: InputSpec, config: LoaderConfig) -> Result<Self> {
-        let listed =
-            committed_shards(dir).map_err(|e| Error::Data(format!("{}: {e}", dir.display())))?;
+    /// As [`Dataset::open`].
+    pub fn open_folder(dir: &Path, input: InputSpec, config: LoaderConfig) -> Result<Self> {
+        let set = ShardSet::from_store(&dir.display().to_string(), &S3Options::default())
+            .map_err(|e| Error::Data(format!("{}: {e}", dir.display())))?;
+        Self::open(Arc::new(set), input, config)
+    }
+
+    /// Opens every shard of `set` once for its tasks (on the decoding
+    /// threads). A shard that cannot be read (cut short, corrupt, or not
+    /// the object that was committed) is skipped with a warning that names
+    /// it.
+    ///
+    /// # Errors
+    /// [`Error::Data`] if the set holds no readable shard.
+    pub fn open(set: Arc<ShardSet>, input: InputSpec, config: LoaderConfig) -> Result<Self> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(config.threads.max(1))
+            .build()
+            .map_err(|e| Error::Data(format!("decoding threads: {e}")))?;
+        let opened: Vec<_> = pool.install(|| {
+            set.entries()
+                .par_iter()
+                .map(|entry| {
+                    let r = set.open(entry).map_err(|e| e.to_string()).and_then(|r| {
+                        Ok((r.tasks().map_err(|e| e.to_string())?, content_key(&r)))
+                    });
+                    (entry.clone(), r)
+                })
+                .collect()
+        });
         let mut shards = Vec::new();
         let mut tasks = BTreeSet::new();
         let mut interactions = 0;
-        for path in listed {
-            match ShardReader::open(&path).and_then(|r| Ok((r.tasks()?, content_key(&r)))) {
+        for (entry, opened) in opened {
+            match opened {
                 Ok((summaries, key)) => {
                     interactions += summaries.iter().map(|t| t.interactions).sum::<u64>();
                     tasks.extend(summaries.into_iter().map(|t| t.task_id));
-                    shards.push((key, path));
+                    shards.push((key, entry));
                 }
                 Err(e) => tracing::warn!(
-                    shard = %path.display(),
+                    shard = %entry.url,
                     "skipping a shard that cannot be read: {e} (try `actaim shards recover`)"
                 ),
             }
         }
         if shards.is_empty() {
             return Err(Error::Data(format!(
-                "no readable committed shard under {}",
-                dir.display()
+                "no readable committed shard in {}",
+                set.source()
             )));
         }
         // File names say which worker wrote a shard, which depends on
         // scheduling; the first action's id does not: the same campaign
         // gives the same shard order, hence the same batches.
-        shards.sort();
-        let shards: Vec<PathBuf> = shards.into_iter().map(|(_, p)| p).collect();
+        shards.sort_by(|a, b| (a.0, &a.1.name).cmp(&(b.0, &b.1.name)));
+        let shards: Vec<ShardEntry> = shards.into_iter().map(|(_, e)| e).collect();
         let tasks: Vec<String> = tasks.into_iter().collect();
         let validation_tasks = if config.validation_every == 0 || tasks.len() < 2 {
             BTreeSet::new()
@@ -230,6 +264,7 @@ impl Dataset {
                 .collect()
         };
         Ok(Self {
+            set,
             shards,
             validation_tasks: Arc::new(validation_tasks),
             tasks,
@@ -239,8 +274,8 @@ impl Dataset {
         })
     }
 
-    /// The shards read.
-    pub fn shards(&self) -> &[PathBuf] {
+    /// The shards read, in their content order.
+    pub fn shards(&self) -> &[ShardEntry] {
         &self.shards
     }
 
@@ -276,6 +311,7 @@ impl Dataset {
         let input = self.input;
         let validation = Arc::clone(&self.validation_tasks);
         let threads = self.config.threads.max(1);
+        let set = Arc::clone(&self.set);
         std::thread::spawn(move || {
             let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
                 Ok(p) => p,
@@ -284,12 +320,13 @@ impl Dataset {
                     return;
                 }
             };
-            for paths in order.chunks(chunk) {
-                // Decoded in parallel, handed on in order: deterministic.
+            for entries in order.chunks(chunk) {
+                // Fetched and decoded in parallel, handed on in order:
+                // deterministic.
                 let decoded: Vec<Vec<Sample>> = pool.install(|| {
-                    paths
+                    entries
                         .par_iter()
-                        .map(|p| read_shard(p, &input, split, labels, &validation))
+                        .map(|e| read_shard(&set, e, &input, split, labels, &validation))
                         .collect()
                 });
                 for samples in decoded {
@@ -316,7 +353,16 @@ impl Dataset {
     pub fn samples(&self, split: Split, labels: Labels) -> Vec<Sample> {
         self.shards
             .iter()
-            .flat_map(|p| read_shard(p, &self.input, split, labels, &self.validation_tasks))
+            .flat_map(|e| {
+                read_shard(
+                    &self.set,
+                    e,
+                    &self.input,
+                    split,
+                    labels,
+                    &self.validation_tasks,
+                )
+            })
             .collect()
     }
 }
@@ -332,16 +378,18 @@ fn keep_task(task: &str, split: Split, validation: &BTreeSet<String>) -> bool {
 /// Decodes one shard. A record that fails to decode ends the shard with a
 /// warning naming it; what came before is kept.
 fn read_shard(
-    path: &Path,
+    set: &ShardSet,
+    entry: &ShardEntry,
     input: &InputSpec,
     split: Split,
     labels: Labels,
     validation: &BTreeSet<String>,
 ) -> Vec<Sample> {
-    let reader = match ShardReader::open(path) {
+    let path = &entry.url;
+    let reader = match set.open(entry) {
         Ok(r) => r,
         Err(e) => {
-            tracing::warn!(shard = %path.display(), "skipping an unreadable shard: {e}");
+            tracing::warn!(shard = %path, "skipping an unreadable shard: {e}");
             return Vec::new();
         }
     };
@@ -356,7 +404,7 @@ fn read_shard(
             Ok(r) => r,
             Err(e) => {
                 tracing::warn!(
-                    shard = %path.display(),
+                    shard = %path,
                     kept = out.len(),
                     "shard is corrupt after {} interactions; skipping the rest: {e}",
                     out.len()
@@ -381,7 +429,7 @@ fn read_shard(
                     t
                 }
                 Err(e) => {
-                    tracing::warn!(shard = %path.display(), task = %i.task_id, "skipping a task: {e}");
+                    tracing::warn!(shard = %path, task = %i.task_id, "skipping a task: {e}");
                     continue;
                 }
             },
@@ -389,7 +437,7 @@ fn read_shard(
         let depth_after = match preprocess(&i.depth_after, input) {
             Ok(d) => d,
             Err(e) => {
-                tracing::warn!(shard = %path.display(), action = i.action_index, "skipping an interaction: {e}");
+                tracing::warn!(shard = %path, action = i.action_index, "skipping an interaction: {e}");
                 continue;
             }
         };
@@ -406,6 +454,7 @@ fn read_shard(
             action: i.action,
             label,
             labeled,
+            action_id: i.action_index,
         });
     }
     out

@@ -4,6 +4,7 @@
 //! writes its loss curves (`losses.csv`) and returns a summary.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use actaim_encoder::{DepthEncoder, EncoderDescription};
@@ -14,7 +15,7 @@ use tch::{Device, Tensor};
 
 use crate::autoencoder::{AutoEncoder, ENCODER_PATH, Encoder};
 use crate::checkpoint::Checkpoint;
-use crate::data::{Batch, Dataset, Labels, LoaderConfig, Split};
+use crate::data::{Batch, Dataset, Labels, LoaderConfig, Shards, Split};
 use crate::device::DeviceChoice;
 use crate::error::{Error, Result, io};
 use crate::goal::GoalNet;
@@ -278,7 +279,7 @@ fn summary(meta: RunMeta, ck: Checkpoint, encoder: PathBuf, curves: PathBuf) -> 
 /// # Errors
 /// On unreadable data, a checkpoint of another run, or libtorch errors.
 pub fn train_autoencoder(
-    shards: &Path,
+    shards: &Shards,
     out: &Path,
     options: &TrainOptions,
     image_side: u32,
@@ -288,7 +289,7 @@ pub fn train_autoencoder(
     let device = device.device()?;
     tch::manual_seed(options.seed as i64);
     let description = EncoderDescription::default_for(image_side, image_side)?;
-    let dataset = Dataset::open(shards, description.input, options.loader())?;
+    let dataset = Dataset::open(Arc::clone(shards), description.input, options.loader())?;
     let vs = VarStore::new(device);
     let ae = AutoEncoder::new(&vs.root(), &description)?;
     let mut adam = Adam::new(&vs, options.lr, &[]);
@@ -466,7 +467,7 @@ impl ModelRun {
 /// On unreadable data or encoder, a checkpoint of another run, or libtorch
 /// errors.
 pub fn train_actaim(
-    shards: &Path,
+    shards: &Shards,
     encoder_bundle: &Path,
     out: &Path,
     options: &TrainOptions,
@@ -490,7 +491,7 @@ pub fn train_actaim(
 /// # Errors
 /// As [`train_actaim`].
 pub fn train_where2act(
-    shards: &Path,
+    shards: &Shards,
     encoder_bundle: &Path,
     out: &Path,
     options: &TrainOptions,
@@ -511,7 +512,7 @@ pub fn train_where2act(
 /// # Errors
 /// As [`train_actaim`].
 pub fn train_model(
-    shards: &Path,
+    shards: &Shards,
     encoder_bundle: &Path,
     out: &Path,
     options: &TrainOptions,
@@ -524,7 +525,7 @@ pub fn train_model(
     let (_enc_vs, encoder) = load_encoder(encoder_bundle, device)?;
     let description = encoder.description().clone();
     let local_bundle = copy_bundle(encoder_bundle, out)?;
-    let dataset = Dataset::open(shards, description.input, options.loader())?;
+    let dataset = Dataset::open(Arc::clone(shards), description.input, options.loader())?;
     let config = ModelConfig {
         backbone: run.backbone(),
         code_dim: description.code_dim as i64,
@@ -591,8 +592,8 @@ pub fn train_model(
         pb.finish_and_clear();
         if n == 0 {
             return Err(Error::Data(format!(
-                "no labeled interaction in the training tasks under {}",
-                shards.display()
+                "no labeled interaction in the training tasks of {}",
+                shards.source()
             )));
         }
         let validation = tch::no_grad(|| {
@@ -676,7 +677,7 @@ pub fn load_model(checkpoint: &Path, device: DeviceChoice) -> Result<LoadedModel
 /// As [`train_actaim`].
 pub fn train_goal(
     checkpoint: &Path,
-    shards: &Path,
+    shards: &Shards,
     out: &Path,
     options: &TrainOptions,
     device_choice: DeviceChoice,
@@ -707,7 +708,7 @@ pub fn train_goal(
         }
     }
     let mut adam = Adam::new(&vs, options.lr, &frozen);
-    let dataset = Dataset::open(shards, base.encoder.input, options.loader())?;
+    let dataset = Dataset::open(Arc::clone(shards), base.encoder.input, options.loader())?;
     let ck = Checkpoint::new(out, "goal");
     let fresh = RunMeta {
         kind: "goal".into(),

@@ -48,7 +48,7 @@ fn both_backbones_give_every_head_its_shape_on_real_batches() {
         batch_size: 8,
         ..LoaderConfig::default()
     };
-    let ds = Dataset::open(common::tiny_shards(), input, config).unwrap();
+    let ds = Dataset::open_folder(common::tiny_shards(), input, config).unwrap();
     let batch = ds
         .batches(0, Split::All, Labels::LabeledOnly)
         .next()
@@ -92,7 +92,7 @@ fn grouped_batches_hold_fewer_tasks_and_stay_deterministic() {
             validation_every: 0,
             ..LoaderConfig::default()
         };
-        let ds = Dataset::open(common::tiny_shards(), input, config).unwrap();
+        let ds = Dataset::open_folder(common::tiny_shards(), input, config).unwrap();
         let batches: Vec<_> = ds.batches(0, Split::All, Labels::Any).collect();
         let again: Vec<_> = ds.batches(0, Split::All, Labels::Any).collect();
         let ids = |b: &[actaim_trainer::data::Batch]| -> Vec<Vec<[f32; 10]>> {

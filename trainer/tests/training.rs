@@ -51,7 +51,7 @@ fn encoder_file(dir: &Path) -> std::path::PathBuf {
 fn the_autoencoder_loss_falls_and_its_bundle_loads_in_the_workers_encoder() {
     let out = tempfile::tempdir().unwrap();
     let s = train_autoencoder(
-        common::tiny_shards(),
+        &common::tiny_set(),
         out.path(),
         &quick(3, 16, 1e-3),
         128,
@@ -65,7 +65,7 @@ fn the_autoencoder_loss_falls_and_its_bundle_loads_in_the_workers_encoder() {
     assert_eq!(enc.code_dim(), 128);
     // Rerun with more epochs: resumes after the 3 done.
     let s2 = train_autoencoder(
-        common::tiny_shards(),
+        &common::tiny_set(),
         out.path(),
         &quick(4, 16, 1e-3),
         128,
@@ -82,7 +82,7 @@ fn the_actaim_losses_fall_for_both_backbones_and_the_goal_net_trains() {
     for (backbone, name) in [(Backbone::TriPlane, "tri"), (Backbone::PointNet, "pn2")] {
         let out = dir.path().join(name);
         let s = train_actaim(
-            common::tiny_shards(),
+            &common::tiny_set(),
             &enc,
             &out,
             &quick(4, 32, 1e-3),
@@ -95,7 +95,7 @@ fn the_actaim_losses_fall_for_both_backbones_and_the_goal_net_trains() {
         if backbone == Backbone::TriPlane {
             let g = train_goal(
                 &s.checkpoint,
-                common::tiny_shards(),
+                &common::tiny_set(),
                 &dir.path().join("goal"),
                 &quick(3, 32, 1e-3),
                 DeviceChoice::Cpu,
@@ -149,7 +149,7 @@ fn the_tch_encoder_and_the_workers_pure_rust_encoder_give_the_same_code() {
     let (_vs, tch_enc) = load_encoder(&bundle, Device::Cpu).unwrap();
     let rust_enc = DepthEncoder::from_bytes(&std::fs::read(&bundle).unwrap()).unwrap();
     let input = rust_enc.description().input;
-    let ds = Dataset::open(common::tiny_shards(), input, LoaderConfig::default()).unwrap();
+    let ds = Dataset::open_folder(common::tiny_shards(), input, LoaderConfig::default()).unwrap();
     let samples = ds.samples(Split::All, Labels::Any);
     let images: Vec<f32> = samples
         .iter()
@@ -179,7 +179,7 @@ fn a_corrupt_shard_is_skipped_with_a_warning_that_names_it() {
     std::fs::write(dir.path().join("cut.mcap"), &bytes[..bytes.len() / 2]).unwrap();
     std::fs::write(dir.path().join("junk.mcap"), b"not an mcap file at all").unwrap();
     let input = EncoderDescription::default_for(128, 128).unwrap().input;
-    let (ds, logs) = capture(|| Dataset::open(dir.path(), input, LoaderConfig::default()));
+    let (ds, logs) = capture(|| Dataset::open_folder(dir.path(), input, LoaderConfig::default()));
     let ds = ds.unwrap();
     let samples = ds.samples(Split::All, Labels::Any);
     let expected = actaim_shards::ShardReader::open(good)

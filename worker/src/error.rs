@@ -21,6 +21,9 @@ pub enum Error {
     /// The task names an unknown object.
     #[error(transparent)]
     Object(#[from] actaim_objects::Error),
+    /// The shard store failed (after retries) or cannot be used.
+    #[error(transparent)]
+    Store(#[from] actaim_store::Error),
     /// The coordinator sent something malformed.
     #[error("protocol: {0}")]
     Protocol(String),

@@ -4,12 +4,15 @@
 //! each action on its cores, renders the view after with the gripper out,
 //! labels it by the change in the published depth encoder's embedding
 //! (pure-Rust forward pass: no libtorch), writes the tuples to MCAP shards,
-//! commits them atomically and reports the results.
+//! uploads them to the shard store (a folder or S3), reports the results
+//! and commits the shards; only a committed shard is ever promoted to
+//! where readers look.
 //!
 //! # Layout
 //! - [`client`]: the gRPC client, token, retries with backoff.
 //! - [`settings`]: the campaign's simulation and camera settings.
 //! - [`executor`]: the per-task context and the parallel batch execution.
+//! - [`storage`]: spool, upload, promote, reconcile.
 //! - [`run`]: the lease loop.
 
 pub mod client;
@@ -17,6 +20,7 @@ pub mod error;
 pub mod executor;
 pub mod run;
 pub mod settings;
+pub mod storage;
 
 pub use error::{Error, Result};
 pub use run::{WorkerOptions, WorkerSummary, run};

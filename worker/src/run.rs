@@ -1,6 +1,7 @@
-//! The lease loop: lease, (observe), execute, write, report, commit; until
-//! the campaign is done or shutdown is asked for (the batch in hand is
-//! finished first).
+//! The lease loop: lease, (observe), execute, write, upload, report,
+//! commit, promote; until the campaign is done or shutdown is asked for
+//! (the batch in hand is finished first). See [`crate::storage`] for why
+//! that order keeps the store's readers exact.
 
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -11,23 +12,33 @@ use std::time::Duration;
 use actaim_encoder::DepthEncoder;
 use actaim_proto::v1 as pb;
 use actaim_shards::ShardWriter;
+use actaim_store::{S3Options, ShardStore, Uploaded};
 use tokio_stream::StreamExt;
 
 use crate::client::{Client, connect, with_retry};
 use crate::error::{Error, Result};
 use crate::executor::{Executed, TaskContext};
 use crate::settings::CampaignSettings;
+use crate::storage::{self, Reconciled, failpoint};
 
 /// How a worker runs.
 #[derive(Clone, Debug)]
 pub struct WorkerOptions {
     /// Coordinator URL, e.g. `http://127.0.0.1:50051`.
     pub coordinator: String,
-    /// Where shards are written.
-    pub out_dir: PathBuf,
+    /// The shard store's URL: a folder, `file:///abs/dir` or
+    /// `s3://bucket/prefix`.
+    pub store: String,
+    /// How to reach an S3 store (flags; the rest from `AWS_*`).
+    pub s3: S3Options,
+    /// Local folder for shards before their upload to an S3 store
+    /// (default: per name under the system's temporary folder).
+    pub spool: Option<PathBuf>,
     /// Simulation threads (default: the machine's cores).
     pub threads: usize,
-    /// A name for logs.
+    /// The worker's identity across restarts: unique per campaign. A new
+    /// worker of the same name replaces the old one and reconciles what it
+    /// left in the store.
     pub name: String,
     /// Bearer token (None: the coordinator runs without one).
     pub token: Option<String>,
@@ -38,11 +49,13 @@ pub struct WorkerOptions {
 }
 
 impl WorkerOptions {
-    /// Defaults for `coordinator` writing to `out_dir`.
-    pub fn new(coordinator: &str, out_dir: PathBuf) -> Self {
+    /// Defaults for `coordinator` writing to the store at `store`.
+    pub fn new(coordinator: &str, store: impl Into<String>) -> Self {
         Self {
             coordinator: coordinator.to_string(),
-            out_dir,
+            store: store.into(),
+            s3: S3Options::default(),
+            spool: None,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             name: "worker".into(),
             token: None,
@@ -67,14 +80,21 @@ pub struct WorkerSummary {
     pub setup_s: f64,
     /// Seconds spent waiting for work (no task had any).
     pub idle_s: f64,
-    /// Seconds spent on batches (simulate, render, label, write, commit).
+    /// Seconds spent on batches (simulate, render, label, write, upload,
+    /// commit).
     pub batch_s: f64,
+    /// What the workers this one replaced had left in the store.
+    pub reconciled: Reconciled,
 }
 
 /// Runs the worker until the campaign is done or `stop` is set.
 pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<WorkerSummary> {
-    std::fs::create_dir_all(&options.out_dir)
-        .map_err(|e| Error::Protocol(format!("{}: {e}", options.out_dir.display())))?;
+    // A store that does not work is found before anything is leased.
+    let store = ShardStore::open(&options.store, &options.s3)?;
+    store.check(true).await?;
+    let spool = storage::spool_dir(&store, options.spool.as_deref(), &options.name);
+    std::fs::create_dir_all(&spool)
+        .map_err(|e| Error::Protocol(format!("{}: {e}", spool.display())))?;
     let mut client = connect(&options.coordinator, options.token.as_deref())?;
     let reg = with_retry("register", options.patience, || {
         let mut c = client.clone();
@@ -91,7 +111,9 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
     .await?;
     let settings = CampaignSettings::from_json(&reg.settings_json)?;
     let worker_id = reg.worker_id.clone();
-    tracing::info!(worker = %worker_id, threads = options.threads, "registered");
+    tracing::info!(worker = %worker_id, threads = options.threads, store = store.describe(), "registered");
+    let reconciled =
+        storage::reconcile(&client, &store, &reg.predecessors, &spool, options.patience).await?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads.max(1))
         .build()
@@ -101,7 +123,12 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
     let mut encoders: HashMap<u32, Arc<DepthEncoder>> = HashMap::new();
     let mut summary = WorkerSummary {
         worker_id: worker_id.clone(),
+        reconciled,
         ..WorkerSummary::default()
+    };
+    let place = Place {
+        store: &store,
+        spool: &spool,
     };
     let batch = reg.max_batch.max(1);
     while !stop.load(Ordering::SeqCst) {
@@ -172,6 +199,7 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         let outcome = work_on(
             &mut client,
             &options,
+            place,
             &worker_id,
             &lease,
             &mut tasks,
@@ -247,12 +275,21 @@ async fn fetch_encoder(
     Ok(DepthEncoder::from_bytes(&bytes)?)
 }
 
-/// One batch: execute, write one shard set, report, commit. Returns
-/// (counted, shards committed). Keeps the lease alive meanwhile.
+/// Where a batch's shards go: written to the spool, uploaded to the store.
+#[derive(Clone, Copy)]
+struct Place<'a> {
+    store: &'a ShardStore,
+    spool: &'a std::path::Path,
+}
+
+/// One batch: execute, write one shard set, upload, report, commit,
+/// promote. Returns (counted, shards committed). Keeps the lease alive
+/// meanwhile.
 #[allow(clippy::too_many_arguments)]
 async fn work_on(
     client: &mut Client,
     options: &WorkerOptions,
+    place: Place<'_>,
     worker_id: &str,
     lease: &pb::Lease,
     tasks: &mut HashMap<String, TaskContext>,
@@ -276,14 +313,20 @@ async fn work_on(
         })?;
         actions.push((a.action_id, values, a.round));
     }
-    // Keep the lease alive while working: extend at a third of its life.
+    // Keep the lease alive while working (uploads retried through a store
+    // outage included): extend at a third of its life.
     let keepalive = {
         let mut c = client.clone();
         let worker_id = worker_id.to_string();
         let lease_id = lease.lease_id;
+        let now_ms = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| i64::try_from(d.as_millis()).unwrap_or(i64::MAX));
+        let life_ms = (lease.deadline_unix_ms - now_ms).max(300);
+        let every = Duration::from_millis((life_ms / 3).clamp(100, 3000) as u64);
         tokio::spawn(async move {
             loop {
-                tokio::time::sleep(Duration::from_secs(3)).await;
+                tokio::time::sleep(every).await;
                 let req = pb::ExtendLeaseRequest {
                     worker_id: worker_id.clone(),
                     lease_id,
@@ -300,7 +343,7 @@ async fn work_on(
     let version = lease.encoder_version;
     let settings_c = settings.clone();
     let lease_id = lease.lease_id;
-    let out_dir = options.out_dir.clone();
+    let out_dir = place.spool.to_path_buf();
     // Unique even if a restarted coordinator hands out a lease id again.
     let stamp = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -338,13 +381,38 @@ async fn work_on(
         }
     };
     tasks.insert(task_id, ctx);
-    let outcome = report_and_commit(client, options, worker_id, lease_id, results, &shards).await;
-    keepalive.abort();
-    if outcome.is_err() {
-        // Refused: these files must never be mistaken for committed shards.
-        for s in &shards {
-            let _ = std::fs::remove_file(&s.path);
+    let names: Vec<String> = shards.iter().map(|s| s.file_name.clone()).collect();
+    let files: Vec<PathBuf> = shards.iter().map(|s| s.path.clone()).collect();
+    let mut uploaded = Vec::with_capacity(shards.len());
+    for s in &shards {
+        match storage::upload(place.store, &s.path, &s.file_name, options.patience).await {
+            Ok(u) => uploaded.push(u),
+            Err(e) => {
+                // Given up: the lease expires and its actions are redone.
+                keepalive.abort();
+                storage::discard(place.store, &names, &files).await;
+                return Err(e);
+            }
         }
+    }
+    failpoint("after-upload");
+    let outcome =
+        report_and_commit(client, options, worker_id, lease_id, results, &shards, &uploaded).await;
+    keepalive.abort();
+    match &outcome {
+        Ok(_) => {
+            failpoint("after-commit");
+            for name in &names {
+                storage::promote(place.store, name, options.patience).await;
+            }
+            if place.store.local_pending_dir().as_deref() != Some(place.spool) {
+                for f in &files {
+                    let _ = std::fs::remove_file(f);
+                }
+            }
+        }
+        // Refused: these objects must never be mistaken for committed shards.
+        Err(_) => storage::discard(place.store, &names, &files).await,
     }
     outcome
 }
@@ -356,6 +424,7 @@ async fn report_and_commit(
     lease_id: u64,
     results: Vec<pb::ActionResult>,
     shards: &[actaim_shards::ShardInfo],
+    uploaded: &[Uploaded],
 ) -> Result<(u64, u64)> {
     with_retry("report", options.patience, || {
         let mut c = client.clone();
@@ -368,15 +437,16 @@ async fn report_and_commit(
     })
     .await?;
     let mut counted = 0;
-    for s in shards {
+    for (s, u) in shards.iter().zip(uploaded) {
         counted += with_retry("commit", options.patience, || {
             let mut c = client.clone();
             let req = pb::CommitShardRequest {
                 worker_id: worker_id.to_string(),
                 shard: s.file_name.clone(),
-                bytes: s.bytes,
+                bytes: u.bytes,
                 interactions: u64::from(s.interactions),
-                location: s.path.display().to_string(),
+                location: u.url.clone(),
+                sha256: u.sha256.clone(),
             };
             async move { c.commit_shard(req).await.map(|r| r.into_inner().counted) }
         })

@@ -49,6 +49,8 @@ pub(super) enum Ended {
     Expired,
     /// Its shard was refused: its actions went back to pending.
     Refused,
+    /// Its worker was replaced by a new one of the same name.
+    Replaced,
 }
 
 /// Leases out now, and how the others ended.
@@ -261,6 +263,9 @@ impl Campaign {
             ))),
             Some((_, Ended::Refused)) => Err(Error::FailedPrecondition(format!(
                 "lease {lease_id} ended when its shard was refused"
+            ))),
+            Some((_, Ended::Replaced)) => Err(Error::FailedPrecondition(format!(
+                "lease {lease_id} ended when its worker was replaced"
             ))),
             None => Err(Error::NotFound(format!(
                 "unknown lease {lease_id} (leases do not survive a coordinator restart)"

@@ -23,6 +23,15 @@ use serde::Serialize;
 pub use self::leases::GrantedLease;
 use self::leases::Leases;
 pub use self::rounds::{PlannedRound, RoundInputs};
+
+/// A new worker's id and the earlier workers of its name it retired.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Registered {
+    /// The new worker's id.
+    pub id: String,
+    /// Every earlier worker registered under the same name, oldest first.
+    pub predecessors: Vec<String>,
+}
 use crate::config::{CampaignConfig, TaskKey};
 use crate::error::{Error, Result};
 use crate::records::{
@@ -282,19 +291,25 @@ impl Campaign {
 
     /// Registers a worker; returns its id once its record is on disk.
     pub fn register_worker(&mut self, name: &str, threads: u32, now_ms: i64) -> Result<String> {
-        let (id, durable) = self.register_worker_deferred(name, threads, now_ms)?;
+        let (registered, durable) = self.register_worker_deferred(name, threads, now_ms)?;
         durable.wait()?;
-        Ok(id)
+        Ok(registered.id)
     }
 
     /// Registers a worker; the id may be handed out once `Durable` resolves
     /// (wait on it outside the campaign's lock).
+    ///
+    /// A name is a worker's identity across restarts: registering under the
+    /// name of earlier workers retires them (their leases end now, their
+    /// actions go back to pending, and whatever they send later is
+    /// refused), so the new worker can reconcile what they left in the
+    /// store without racing them. An empty name retires nobody.
     pub fn register_worker_deferred(
         &mut self,
         name: &str,
         threads: u32,
         now_ms: i64,
-    ) -> Result<(String, Durable)> {
+    ) -> Result<(Registered, Durable)> {
         if name.len() > 200 {
             return Err(Error::InvalidArgument(
                 "worker name longer than 200 bytes".into(),
@@ -307,14 +322,52 @@ impl Campaign {
             name: name.to_string(),
             threads,
             last_seen_unix_ms: now_ms,
+            retired: false,
         };
-        // Durable: a worker must still be known after a restart.
+        // Durable: a worker must still be known after a restart, and so
+        // must the retirement of its predecessors.
         let mut c = Changes::durable();
+        let mut predecessors = Vec::new();
+        if !name.is_empty() {
+            let same_name: Vec<String> = self
+                .workers
+                .values()
+                .filter(|w| w.name == name)
+                .map(|w| w.id.clone())
+                .collect();
+            for old in same_name {
+                self.retire_worker(&old, &mut c)?;
+                predecessors.push(old);
+            }
+        }
         c.worker(&id, &record)?;
         c.meta("counters", &self.counters)?;
         let durable = self.submit_durable(c)?;
         self.workers.insert(id.clone(), record);
-        Ok((id, durable))
+        Ok((Registered { id, predecessors }, durable))
+    }
+
+    /// Ends every lease of `worker` (its actions go back to pending, its
+    /// uncommitted results are dropped) and marks it retired.
+    fn retire_worker(&mut self, worker: &str, c: &mut Changes) -> Result<()> {
+        let leases: Vec<u64> = self
+            .leases
+            .active
+            .iter()
+            .filter(|(_, l)| l.worker == worker)
+            .map(|(id, _)| *id)
+            .collect();
+        for l in leases {
+            self.end_lease(l, leases::Ended::Replaced);
+        }
+        if let Some(w) = self.workers.get_mut(worker)
+            && !w.retired
+        {
+            w.retired = true;
+            c.worker(worker, w)?;
+            tracing::info!(worker, name = %w.name, "retired: a new worker registered under its name");
+        }
+        Ok(())
     }
 
     fn submit_durable(&self, c: Changes) -> Result<Durable> {
@@ -324,12 +377,15 @@ impl Campaign {
     }
 
     fn check_worker(&self, worker: &str) -> Result<()> {
-        if self.workers.contains_key(worker) {
-            Ok(())
-        } else {
-            Err(Error::NotFound(format!(
+        match self.workers.get(worker) {
+            Some(w) if w.retired => Err(Error::FailedPrecondition(format!(
+                "worker '{worker}' was replaced by a newer worker named '{}': this process is stale",
+                w.name
+            ))),
+            Some(_) => Ok(()),
+            None => Err(Error::NotFound(format!(
                 "unknown worker '{worker}': register first"
-            )))
+            ))),
         }
     }
 
@@ -381,6 +437,16 @@ impl Campaign {
         self.shards.values().cloned().collect()
     }
 
+    /// Every committed shard, with a receipt that resolves once all of them
+    /// are on disk (a commit is listed as soon as it is accepted, before
+    /// its fsync): what readers outside the process are given.
+    ///
+    /// # Errors
+    /// The store failed earlier.
+    pub fn shards_durable(&self) -> Result<(Vec<ShardRecord>, Durable)> {
+        Ok((self.shards(), self.submit_durable(Changes::durable())?))
+    }
+
     /// The label threshold of a task.
     pub fn lambda_for(&self, task: &TaskKey) -> f32 {
         self.config.lambda_for(task.dof)
@@ -415,7 +481,7 @@ impl Campaign {
             actions_completed: self.tasks.iter().map(|t| t.completed).sum(),
             successes: self.tasks.iter().map(|t| t.positives).sum(),
             encoder_version: self.counters.encoder_version,
-            workers: self.workers.len() as u32,
+            workers: self.workers.values().filter(|w| !w.retired).count() as u32,
             lease_reissues: self.counters.lease_reissues,
             active_leases: self.leases.active_count() as u32,
             tasks: self

@@ -19,6 +19,33 @@ fn check_shard_name(shard: &str) -> Result<()> {
     Ok(())
 }
 
+/// The longest object URL a commit may name.
+const MAX_LOCATION_BYTES: usize = 2048;
+
+/// A commit names a stored object: its URL, its size and its checksum.
+fn check_object(location: &str, bytes: u64, sha256: &str) -> Result<()> {
+    if location.is_empty() || location.len() > MAX_LOCATION_BYTES {
+        return Err(Error::InvalidArgument(format!(
+            "a shard's location must be its object's URL (1 to {MAX_LOCATION_BYTES} bytes)"
+        )));
+    }
+    if bytes == 0 {
+        return Err(Error::InvalidArgument(
+            "a shard of 0 bytes: upload it before committing".into(),
+        ));
+    }
+    let hex = sha256.len() == 64
+        && sha256
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b));
+    if !hex {
+        return Err(Error::InvalidArgument(format!(
+            "sha256 must be 64 lowercase hex digits, got {sha256:?}"
+        )));
+    }
+    Ok(())
+}
+
 fn check_observation(points: &[f32], eye: &[f32]) -> Result<[f32; 3]> {
     if points.is_empty() || !points.len().is_multiple_of(3) {
         return Err(Error::InvalidArgument(format!(
@@ -170,10 +197,18 @@ impl Campaign {
         bytes: u64,
         interactions: u64,
         location: &str,
+        sha256: &str,
         now_ms: i64,
     ) -> Result<u64> {
-        let (counted, durable) =
-            self.commit_shard_deferred(worker, shard, bytes, interactions, location, now_ms)?;
+        let (counted, durable) = self.commit_shard_deferred(
+            worker,
+            shard,
+            bytes,
+            interactions,
+            location,
+            sha256,
+            now_ms,
+        )?;
         if let Some(d) = durable {
             d.wait()?;
         }
@@ -192,14 +227,19 @@ impl Campaign {
         bytes: u64,
         interactions: u64,
         location: &str,
+        sha256: &str,
         now_ms: i64,
     ) -> Result<(u64, Option<Durable>)> {
         self.store.check()?;
         self.check_worker(worker)?;
         check_shard_name(shard)?;
+        check_object(location, bytes, sha256)?;
         let key = shard_key(worker, shard);
         if let Some(existing) = self.shards.get(&key) {
-            if existing.interactions == interactions && existing.bytes == bytes {
+            if existing.interactions == interactions
+                && existing.bytes == bytes
+                && existing.sha256 == sha256
+            {
                 return Ok((0, None));
             }
             return Err(Error::FailedPrecondition(format!(
@@ -242,6 +282,7 @@ impl Campaign {
             bytes,
             interactions,
             committed_unix_ms: now_ms,
+            sha256: sha256.to_string(),
         };
         c.shard(&key, &record)?;
         c.meta("counters", &self.counters)?;

@@ -55,11 +55,22 @@ fn collect(dir: &Path) {
         tokio::spawn(serve(listener, shared.clone(), None, async {
             let _ = stop_rx.await;
         }));
-        let mut options = actaim_worker::WorkerOptions::new(&url, dir.join("shards"));
+        let mut options = actaim_worker::WorkerOptions::new(&url, dir.join("shards").display().to_string());
         options.threads = 2;
         actaim_worker::run(options, std::sync::Arc::new(AtomicBool::new(false)))
             .await
             .unwrap();
         let _ = stop_tx.send(());
     });
+}
+
+/// The tiny dataset's shards, as the trainer reads them.
+pub fn tiny_set() -> actaim_trainer::data::Shards {
+    std::sync::Arc::new(
+        actaim_store::ShardSet::from_store(
+            &tiny_shards().display().to_string(),
+            &actaim_store::S3Options::default(),
+        )
+        .unwrap(),
+    )
 }
