@@ -172,7 +172,11 @@ fn adaptive_rounds_raise_the_share_of_rare_modes() {
 /// once either way.
 fn assert_readers_exact(port: u16, shards: &Path, total: usize) {
     let s3 = actaim_store::S3Options::default();
-    common::assert_exactly_once(&common::coordinator_counts(port, &s3), total, "coordinator list");
+    common::assert_exactly_once(
+        &common::coordinator_counts(port, &s3),
+        total,
+        "coordinator list",
+    );
     common::assert_exactly_once(
         &common::store_counts(&shards.display().to_string(), &s3),
         total,
@@ -323,13 +327,19 @@ fn a_storm_of_sigkills_leaves_readers_exactly_the_committed_interactions() {
     let (mut coord, port) = start_coordinator(&c, &data, &enc);
     let shards = dir.path().join("shards");
     let names = ["a", "b"];
-    let mut workers: Vec<_> = names.iter().map(|n| start_worker(port, &shards, n)).collect();
+    let mut workers: Vec<_> = names
+        .iter()
+        .map(|n| start_worker(port, &shards, n))
+        .collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     let (mut worker_kills, mut coordinator_kills) = (0, 0);
     let start = Instant::now();
     let mut finished = [false; 2];
     while !finished.iter().all(|f| *f) {
-        assert!(start.elapsed() < Duration::from_secs(600), "the campaign did not finish");
+        assert!(
+            start.elapsed() < Duration::from_secs(600),
+            "the campaign did not finish"
+        );
         std::thread::sleep(Duration::from_millis(rng.random_range(150..900)));
         for (i, w) in workers.iter_mut().enumerate() {
             if let Some(status) = w.0.try_wait().unwrap() {
@@ -353,7 +363,10 @@ fn a_storm_of_sigkills_leaves_readers_exactly_the_committed_interactions() {
         }
     }
     eprintln!("storm: {worker_kills} worker and {coordinator_kills} coordinator SIGKILLs");
-    assert!(worker_kills >= 8 && coordinator_kills >= 1, "too few faults to mean anything");
+    assert!(
+        worker_kills >= 8 && coordinator_kills >= 1,
+        "too few faults to mean anything"
+    );
     assert_readers_exact(port, &shards, STORM_TOTAL);
     drop(coord);
 }

@@ -37,7 +37,9 @@ const SMALL_TOTAL: usize = 2 * 2 * 2 * 8;
 
 fn run_ok(args: &[&str], env: &[(&str, String)]) -> String {
     let mut c = Command::new(BIN);
-    c.args(args).env("ACTAIM_TOKEN", "secret").env("RUST_LOG", "warn");
+    c.args(args)
+        .env("ACTAIM_TOKEN", "secret")
+        .env("RUST_LOG", "warn");
     for (k, v) in env {
         c.env(k, v);
     }
@@ -53,7 +55,15 @@ fn run_ok(args: &[&str], env: &[(&str, String)]) -> String {
 fn gc_json(port: u16, store: &str, env: &[(&str, String)], delete: bool) -> serde_json::Value {
     let url = format!("http://127.0.0.1:{port}");
     let mut args = vec![
-        "shards", "gc", "--coordinator", &url, "--store", store, "--min-age-s", "0", "--json",
+        "shards",
+        "gc",
+        "--coordinator",
+        &url,
+        "--store",
+        store,
+        "--min-age-s",
+        "0",
+        "--json",
     ];
     if delete {
         args.push("--delete");
@@ -79,11 +89,19 @@ fn a_campaign_collected_into_s3_trains_from_the_coordinators_list() {
     let entries = committed_entries(port);
     assert!(!entries.is_empty());
     for e in &entries {
-        assert!(e.url.starts_with("s3://actaim/campaigns/small/"), "{}", e.url);
+        assert!(
+            e.url.starts_with("s3://actaim/campaigns/small/"),
+            "{}",
+            e.url
+        );
         assert_eq!(e.sha256.as_ref().map(String::len), Some(64));
     }
     let opts = s3.s3_options();
-    assert_exactly_once(&coordinator_counts(port, &opts), SMALL_TOTAL, "coordinator list");
+    assert_exactly_once(
+        &coordinator_counts(port, &opts),
+        SMALL_TOTAL,
+        "coordinator list",
+    );
     assert_exactly_once(&store_counts(store, &opts), SMALL_TOTAL, "bucket listing");
     let gc = gc_json(port, store, &env, false);
     assert_eq!(gc["orphans"], 0, "{gc}");
@@ -98,8 +116,14 @@ fn a_campaign_collected_into_s3_trains_from_the_coordinators_list() {
     let ae = dir.path().join("ae");
     run_ok(
         &[
-            "train", "autoencoder", "--coordinator", &url, "--out",
-            ae.to_str().unwrap(), "--epochs", "1",
+            "train",
+            "autoencoder",
+            "--coordinator",
+            &url,
+            "--out",
+            ae.to_str().unwrap(),
+            "--epochs",
+            "1",
         ],
         &env,
     );
@@ -108,8 +132,16 @@ fn a_campaign_collected_into_s3_trains_from_the_coordinators_list() {
     let model = dir.path().join("actaim");
     run_ok(
         &[
-            "train", "actaim", "--coordinator", &url, "--encoder",
-            bundle.to_str().unwrap(), "--out", model.to_str().unwrap(), "--epochs", "1",
+            "train",
+            "actaim",
+            "--coordinator",
+            &url,
+            "--encoder",
+            bundle.to_str().unwrap(),
+            "--out",
+            model.to_str().unwrap(),
+            "--epochs",
+            "1",
         ],
         &env,
     );
@@ -128,7 +160,11 @@ fn a_campaign_collected_into_s3_trains_from_the_coordinators_list() {
         st.upload(&cut, &victim.name).await.unwrap();
         st.promote(&victim.name).await.unwrap();
     });
-    let e = set.open(victim).err().expect("a cut object is refused").to_string();
+    let e = set
+        .open(victim)
+        .err()
+        .expect("a cut object is refused")
+        .to_string();
     assert!(e.contains(&victim.url) && e.contains("committed"), "{e}");
     let counts = coordinator_counts(port, &opts);
     assert_eq!(counts.len(), SMALL_TOTAL - lost);
@@ -174,7 +210,10 @@ fn the_same_collection_to_a_folder_and_to_s3_gives_the_same_interactions() {
         ));
     }
     assert_eq!(got[0].len(), SMALL_TOTAL);
-    assert_eq!(got[0], got[1], "the folder and the bucket hold different interactions");
+    assert_eq!(
+        got[0], got[1],
+        "the folder and the bucket hold different interactions"
+    );
 }
 
 #[test]
@@ -190,21 +229,33 @@ fn an_s3_outage_mid_campaign_is_waited_out_and_nothing_is_lost_or_doubled() {
     let mut w1 = start_worker_to(port, store, "a", &env);
     let mut w2 = start_worker_to(port, store, "b", &env);
     let start = Instant::now();
-    while committed_entries(port).len() < 2 {
+    // Both workers past their start-up check (which refuses a store that
+    // is down), and some shards in.
+    while committed_entries(port).len() < 2 || coordinator_status(port).workers < 2 {
         assert!(start.elapsed() < Duration::from_secs(120), "no progress");
         std::thread::sleep(Duration::from_millis(20));
     }
     s3.stop();
     std::thread::sleep(Duration::from_secs(30));
     // The workers waited: nobody gave up or finished without the store.
-    assert!(w1.0.try_wait().unwrap().is_none(), "worker a exited during the outage");
-    assert!(w2.0.try_wait().unwrap().is_none(), "worker b exited during the outage");
+    assert!(
+        w1.0.try_wait().unwrap().is_none(),
+        "worker a exited during the outage"
+    );
+    assert!(
+        w2.0.try_wait().unwrap().is_none(),
+        "worker b exited during the outage"
+    );
     s3.resume().unwrap();
     assert!(wait(&mut w1, Duration::from_secs(240)).success());
     assert!(wait(&mut w2, Duration::from_secs(240)).success());
     let opts = s3.s3_options();
     // Every committed shard is there, decodes and checks out.
-    assert_exactly_once(&coordinator_counts(port, &opts), SMALL_TOTAL, "coordinator list");
+    assert_exactly_once(
+        &coordinator_counts(port, &opts),
+        SMALL_TOTAL,
+        "coordinator list",
+    );
     assert_exactly_once(&store_counts(store, &opts), SMALL_TOTAL, "bucket listing");
     drop(coord);
 }
@@ -231,7 +282,11 @@ fn a_worker_killed_between_upload_and_commit_leaves_an_orphan_that_is_never_read
     let mut w = start_worker_to(port, store, "other", &env);
     assert!(wait(&mut w, Duration::from_secs(180)).success());
     let opts = s3.s3_options();
-    assert_exactly_once(&coordinator_counts(port, &opts), SMALL_TOTAL, "coordinator list");
+    assert_exactly_once(
+        &coordinator_counts(port, &opts),
+        SMALL_TOTAL,
+        "coordinator list",
+    );
     assert_exactly_once(&store_counts(store, &opts), SMALL_TOTAL, "bucket listing");
     // gc --delete removes it; then there is nothing left to collect.
     let gc = gc_json(port, store, &env, true);
@@ -261,7 +316,11 @@ fn a_worker_killed_after_its_commit_is_settled_by_its_successor() {
     // The same host comes back: it promotes what was committed.
     let mut again = start_worker_to(port, &store, "host-1", &[]);
     assert!(wait(&mut again, Duration::from_secs(180)).success());
-    assert_exactly_once(&coordinator_counts(port, &none), SMALL_TOTAL, "coordinator list");
+    assert_exactly_once(
+        &coordinator_counts(port, &none),
+        SMALL_TOTAL,
+        "coordinator list",
+    );
     assert_exactly_once(&store_counts(&store, &none), SMALL_TOTAL, "store folder");
     drop(coord);
 }

@@ -76,7 +76,8 @@ fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
     c.report(&w, boot.lease_id, &results(&boot, "s0", false), 3)
         .unwrap();
     assert_eq!(
-        c.commit_shard(&w, "s0", 100, 3, "/x/s0.mcap", SHA, 4).unwrap(),
+        c.commit_shard(&w, "s0", 100, 3, "/x/s0.mcap", SHA, 4)
+            .unwrap(),
         3
     );
     assert_eq!(c.status().phase, "waiting_for_encoder");
@@ -96,14 +97,16 @@ fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
         c.lease(&w, 8, 8).unwrap(),
         LeaseOutcome::RetryAfterMs(_)
     ));
-    c.commit_shard(&w, "s1", 100, 4, "/x/s1.mcap", SHA, 9).unwrap();
+    c.commit_shard(&w, "s1", 100, 4, "/x/s1.mcap", SHA, 9)
+        .unwrap();
     let r1 = lease(&mut c, &w, 10);
     assert_eq!(r1.actions.len(), 4);
     assert!(r1.actions.iter().all(|a| a.2 == 1));
     assert!(r1.actions.iter().any(|a| a.3), "round 1 draws from the GMM");
     c.report(&w, r1.lease_id, &results(&r1, "s2", false), 11)
         .unwrap();
-    c.commit_shard(&w, "s2", 100, 4, "/x/s2.mcap", SHA, 12).unwrap();
+    c.commit_shard(&w, "s2", 100, 4, "/x/s2.mcap", SHA, 12)
+        .unwrap();
     assert_eq!(c.lease(&w, 8, 13).unwrap(), LeaseOutcome::Done);
     let s = c.status();
     assert_eq!(
@@ -140,7 +143,10 @@ fn an_expired_lease_is_reissued_and_its_late_report_refused() {
     );
     c.report(&b, second.lease_id, &results(&second, "b0", true), 10_011)
         .unwrap();
-    assert_eq!(c.commit_shard(&b, "b0", 10, 4, "b0", SHA, 10_012).unwrap(), 4);
+    assert_eq!(
+        c.commit_shard(&b, "b0", 10, 4, "b0", SHA, 10_012).unwrap(),
+        4
+    );
     // a's shard of the same actions is refused: nothing counts twice.
     assert!(c.commit_shard(&a, "a0", 10, 4, "a0", SHA, 10_013).is_err());
     assert_eq!(c.status().actions_completed, 4);
@@ -329,7 +335,10 @@ fn a_worker_registering_under_its_name_again_retires_the_old_one() {
     assert_eq!(ids(&again), ids(&first));
     c.report(&new.id, again.lease_id, &results(&again, "n0", true), 7)
         .unwrap();
-    assert_eq!(c.commit_shard(&new.id, "n0", 10, 4, "n0", SHA, 8).unwrap(), 4);
+    assert_eq!(
+        c.commit_shard(&new.id, "n0", 10, 4, "n0", SHA, 8).unwrap(),
+        4
+    );
     assert_eq!(c.status().actions_completed, 4);
     // A third registration names both earlier ones.
     let (third, _) = c.register_worker_deferred("host-1", 1, 9).unwrap();

@@ -126,9 +126,7 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 "trainer loader from S3 via the coordinator's list (samples / s)".to_string(),
                 format!(
                     "{:.0} ({:.1}x the training step's {:.0})",
-                    r.s3_loader_samples_per_s,
-                    r.s3_loader_headroom,
-                    r.training_step_samples_per_s
+                    r.s3_loader_samples_per_s, r.s3_loader_headroom, r.training_step_samples_per_s
                 ),
                 ">= 10x".into(),
             ]);

@@ -321,7 +321,11 @@ pub fn run() -> anyhow::Result<CollectBench> {
     };
     let (n3, s3_s, committed) = end_to_end(&rt, &dir.path().join("s3"), 1, &s3_store)?;
     let rate_s3 = n3 as f64 / s3_s;
-    let set = actaim_store::ShardSet::from_entries(committed, "the bench's coordinator", &s3.s3_options());
+    let set = actaim_store::ShardSet::from_entries(
+        committed,
+        "the bench's coordinator",
+        &s3.s3_options(),
+    );
     let (loader, step) = actaim_trainer::bench::loader_against_step(std::sync::Arc::new(set))?;
     let mut lat = lease_latencies(&rt, &dir.path().join("leases"), rate1)?;
     lat.sort_by(f64::total_cmp);

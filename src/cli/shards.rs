@@ -158,7 +158,8 @@ impl Local {
                 let store = ShardStore::open(&root, s3)?;
                 let file = tmp.path().join(&name);
                 let bytes = store.get(&name).await?;
-                std::fs::write(&file, &bytes).with_context(|| format!("writing {}", file.display()))?;
+                std::fs::write(&file, &bytes)
+                    .with_context(|| format!("writing {}", file.display()))?;
                 return anyhow::Ok(file);
             }
             let store = ShardStore::open(text, s3)?;
@@ -166,7 +167,8 @@ impl Local {
             for o in store.list().await?.committed {
                 let bytes = store.get(&o.name).await?;
                 let file = tmp.path().join(&o.name);
-                std::fs::write(&file, &bytes).with_context(|| format!("writing {}", file.display()))?;
+                std::fs::write(&file, &bytes)
+                    .with_context(|| format!("writing {}", file.display()))?;
             }
             anyhow::Ok(tmp.path().to_path_buf())
         })?;

@@ -64,7 +64,11 @@ impl ShardsArgs {
                 .with_context(|| format!("listing the shards of {store}"))?,
             (None, None) => anyhow::bail!("give --shards DIR|URL or --coordinator URL"),
         };
-        tracing::info!(shards = set.entries().len(), source = set.source(), "shards listed");
+        tracing::info!(
+            shards = set.entries().len(),
+            source = set.source(),
+            "shards listed"
+        );
         Ok(Arc::new(set))
     }
 }

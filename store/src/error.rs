@@ -7,7 +7,9 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The URL is not a folder, `file:///abs/dir` or `s3://bucket/prefix`.
-    #[error("{url:?} is not a shard store (a folder, file:///abs/dir or s3://bucket/prefix): {reason}")]
+    #[error(
+        "{url:?} is not a shard store (a folder, file:///abs/dir or s3://bucket/prefix): {reason}"
+    )]
     BadUrl {
         /// What was given.
         url: String,

@@ -36,7 +36,9 @@ impl Location {
             return Err(bad("empty"));
         }
         let Some((scheme, _)) = text.split_once("://") else {
-            return Ok(Self::Folder(absolute(Path::new(text)).map_err(|e| bad(&e))?));
+            return Ok(Self::Folder(
+                absolute(Path::new(text)).map_err(|e| bad(&e))?,
+            ));
         };
         match scheme {
             "file" => {

@@ -83,8 +83,16 @@ impl SeaweedFs {
         if self.child.is_some() {
             return Err("SeaweedFS is running already".into());
         }
-        let [master, master_grpc, volume, volume_grpc, filer, filer_grpc, s3, s3_grpc] =
-            self.ports;
+        let [
+            master,
+            master_grpc,
+            volume,
+            volume_grpc,
+            filer,
+            filer_grpc,
+            s3,
+            s3_grpc,
+        ] = self.ports;
         let log = std::fs::File::create(self.dir.join("weed.log")).map_err(|e| e.to_string())?;
         let log2 = log.try_clone().map_err(|e| e.to_string())?;
         let child = Command::new(&self.weed)
@@ -121,8 +129,8 @@ impl SeaweedFs {
         let start = Instant::now();
         let addr = format!("127.0.0.1:{}", self.ports[6]);
         loop {
-            let up = std::net::TcpStream::connect(&addr).is_ok()
-                && self.shell("s3.bucket.list").is_ok();
+            let up =
+                std::net::TcpStream::connect(&addr).is_ok() && self.shell("s3.bucket.list").is_ok();
             if up {
                 return Ok(());
             }
@@ -144,7 +152,10 @@ impl SeaweedFs {
         use std::io::Write;
         let mut child = Command::new(&self.weed)
             .arg("shell")
-            .arg(format!("-master=127.0.0.1:{}", self.ports[0]))
+            .arg(format!(
+                "-master=127.0.0.1:{}.{}",
+                self.ports[0], self.ports[1]
+            ))
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

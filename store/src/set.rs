@@ -10,7 +10,7 @@ use actaim_shards::ShardReader;
 
 use crate::error::{Error, Result};
 use crate::location::{Location, S3Options, split_object_url};
-use crate::store::{ShardStore, is_shard_name, sha256_hex};
+use crate::store::{PENDING, ShardStore, is_shard_name, sha256_hex};
 
 /// One shard to read.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -111,7 +111,14 @@ impl ShardSet {
     /// not what was committed; fetch and format errors otherwise.
     pub fn open(&self, entry: &ShardEntry) -> Result<ShardReader> {
         let reader = match Location::parse(&entry.url) {
-            Ok(Location::Folder(path)) => ShardReader::open(path)?,
+            Ok(Location::Folder(path)) => {
+                // Committed but not promoted yet (see `store`): still pending.
+                let pending = match (path.parent(), path.file_name()) {
+                    (Some(dir), Some(name)) if !path.exists() => dir.join(PENDING).join(name),
+                    _ => path,
+                };
+                ShardReader::open(pending)?
+            }
             Ok(Location::S3 { .. }) => {
                 let (root, name) = split_object_url(&entry.url)?;
                 let store = self.store(&root)?;

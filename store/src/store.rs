@@ -450,18 +450,28 @@ fn diagnose(e: &object_store::Error) -> String {
         text.push_str(&s.to_string());
         source = s.source();
     }
+    let unreachable = [
+        "Connection refused",
+        "tcp connect error",
+        "dns error",
+        "timed out",
+    ]
+    .iter()
+    .any(|k| text.contains(k));
+    let refused = [
+        "InvalidAccessKeyId",
+        "SignatureDoesNotMatch",
+        "AccessDenied",
+        "Forbidden",
+    ]
+    .iter()
+    .any(|k| text.contains(k));
     let what = if text.contains("NoSuchBucket") || text.contains("bucket does not exist") {
         "the bucket does not exist"
-    } else if ["InvalidAccessKeyId", "SignatureDoesNotMatch", "AccessDenied", "403"]
-        .iter()
-        .any(|k| text.contains(k))
-    {
-        "the credentials were refused (AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY)"
-    } else if ["Connection refused", "error sending request", "dns error", "timed out", "connect"]
-        .iter()
-        .any(|k| text.contains(k))
-    {
+    } else if unreachable {
         "the endpoint cannot be reached (--s3-endpoint / AWS_ENDPOINT_URL)"
+    } else if refused {
+        "the credentials were refused (AWS_ACCESS_KEY_ID / AWS_SECRET_ACCESS_KEY)"
     } else {
         "the store refused the request"
     };

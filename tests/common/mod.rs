@@ -219,9 +219,16 @@ pub fn coordinator_counts(
 }
 
 /// Asserts that every one of `total` actions is yielded exactly once.
-pub fn assert_exactly_once(counts: &std::collections::BTreeMap<u64, usize>, total: usize, what: &str) {
+pub fn assert_exactly_once(
+    counts: &std::collections::BTreeMap<u64, usize>,
+    total: usize,
+    what: &str,
+) {
     let twice: Vec<_> = counts.iter().filter(|(_, n)| **n > 1).collect();
-    assert!(twice.is_empty(), "{what}: actions present more than once: {twice:?}");
+    assert!(
+        twice.is_empty(),
+        "{what}: actions present more than once: {twice:?}"
+    );
     assert_eq!(counts.len(), total, "{what}: actions lost");
 }
 

@@ -218,9 +218,10 @@ impl Dataset {
             set.entries()
                 .par_iter()
                 .map(|entry| {
-                    let r = set.open(entry).map_err(|e| e.to_string()).and_then(|r| {
-                        Ok((r.tasks().map_err(|e| e.to_string())?, content_key(&r)))
-                    });
+                    let r = set
+                        .open(entry)
+                        .map_err(|e| e.to_string())
+                        .and_then(|r| Ok((r.tasks().map_err(|e| e.to_string())?, content_key(&r))));
                     (entry.clone(), r)
                 })
                 .collect()

@@ -396,8 +396,10 @@ async fn work_on(
         }
     }
     failpoint("after-upload");
-    let outcome =
-        report_and_commit(client, options, worker_id, lease_id, results, &shards, &uploaded).await;
+    let outcome = report_and_commit(
+        client, options, worker_id, lease_id, results, &shards, &uploaded,
+    )
+    .await;
     keepalive.abort();
     match &outcome {
         Ok(_) => {

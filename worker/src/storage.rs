@@ -33,7 +33,13 @@ pub fn spool_dir(store: &ShardStore, spool: Option<&Path>, name: &str) -> PathBu
         || {
             let safe: String = name
                 .chars()
-                .map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' })
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
                 .collect();
             std::env::temp_dir().join("actaim-spool").join(safe)
         },
@@ -121,9 +127,10 @@ pub async fn reconcile(
         return Ok(done);
     }
     let theirs = |name: &str| {
-        predecessors
-            .iter()
-            .any(|p| name.strip_prefix(p.as_str()).is_some_and(|r| r.starts_with('-')))
+        predecessors.iter().any(|p| {
+            name.strip_prefix(p.as_str())
+                .is_some_and(|r| r.starts_with('-'))
+        })
     };
     let listing = retrying("list the store", patience, || store.list()).await?;
     let committed: HashSet<String> = with_retry("list shards", patience, || {

@@ -55,7 +55,8 @@ fn collect(dir: &Path) {
         tokio::spawn(serve(listener, shared.clone(), None, async {
             let _ = stop_rx.await;
         }));
-        let mut options = actaim_worker::WorkerOptions::new(&url, dir.join("shards").display().to_string());
+        let mut options =
+            actaim_worker::WorkerOptions::new(&url, dir.join("shards").display().to_string());
         options.threads = 2;
         actaim_worker::run(options, std::sync::Arc::new(AtomicBool::new(false)))
             .await
