@@ -190,6 +190,7 @@ impl Campaign {
 
     /// A worker's shard file is complete: the results reported into it
     /// count, once the returned commit is on disk. Returns how many.
+    #[allow(clippy::too_many_arguments)] // the commit's fields, as the RPC has them
     pub fn commit_shard(
         &mut self,
         worker: &str,
@@ -220,6 +221,7 @@ impl Campaign {
     /// nothing: a shard that does not hold exactly the results reported
     /// into it under live leases is refused (and must be deleted), and the
     /// leases behind it end, their actions pending again.
+    #[allow(clippy::too_many_arguments)] // the commit's fields, as the RPC has them
     pub fn commit_shard_deferred(
         &mut self,
         worker: &str,
