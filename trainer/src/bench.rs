@@ -112,6 +112,15 @@ fn loader_rate(dataset: &Dataset) -> f64 {
     n as f64 / start.elapsed().as_secs_f64()
 }
 
+/// How the benches load: batches of 64, every task.
+fn bench_loader() -> LoaderConfig {
+    LoaderConfig {
+        batch_size: 64,
+        validation_every: 0,
+        ..LoaderConfig::default()
+    }
+}
+
 /// The loader over `shards` against the ActAIM training step on its own
 /// batches, in one run: (loader samples/s, training samples/s).
 ///
@@ -119,15 +128,7 @@ fn loader_rate(dataset: &Dataset) -> f64 {
 /// If the shards hold no labeled batch, or libtorch fails.
 pub fn loader_against_step(shards: crate::data::Shards) -> Result<(f64, f64)> {
     let input = EncoderDescription::default_for(128, 128)?.input;
-    let dataset = Dataset::open(
-        shards,
-        input,
-        LoaderConfig {
-            batch_size: 64,
-            validation_every: 0,
-            ..LoaderConfig::default()
-        },
-    )?;
+    let dataset = Dataset::open(shards, input, bench_loader())?;
     Ok((loader_rate(&dataset), actaim_rate(&dataset)?))
 }
 
@@ -176,15 +177,7 @@ fn pytorch_ae_rate(repo_root: &Path) -> Result<f64> {
 /// If the shards cannot be read or PyTorch cannot be run.
 pub fn run(shards: &Path, repo_root: &Path) -> Result<TrainBench> {
     let input = EncoderDescription::default_for(128, 128)?.input;
-    let dataset = Dataset::open_folder(
-        shards,
-        input,
-        LoaderConfig {
-            batch_size: 64,
-            validation_every: 0,
-            ..LoaderConfig::default()
-        },
-    )?;
+    let dataset = Dataset::open_folder(shards, input, bench_loader())?;
     let loader = loader_rate(&dataset);
     // Alternate the two a few times and compare medians: this machine's
     // speed drifts by ~10 % between runs of a few seconds.
