@@ -144,12 +144,7 @@ fn end_to_end(
         .lock()
         .shards()
         .into_iter()
-        .map(|s| actaim_store::ShardEntry {
-            name: s.shard,
-            url: s.location,
-            bytes: Some(s.bytes),
-            sha256: Some(s.sha256),
-        })
+        .map(super::store::entry_of)
         .collect();
     let _ = stop_tx.send(());
     Ok((done, seconds, committed))
@@ -289,6 +284,14 @@ fn gmm_refit_ms() -> anyhow::Result<f64> {
     Ok(times[times.len() / 2])
 }
 
+/// Interleaved folder and S3 runs.
+const STORE_ROUNDS: usize = 3;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -304,23 +307,34 @@ pub fn run() -> anyhow::Result<CollectBench> {
         .build()?;
     let gmm = gmm_refit_ms()?;
     let dir = tempfile::tempdir()?;
-    let one = dir.path().join("one");
-    let (n1, s1, _) = end_to_end(&rt, &one, 1, &Store::folder(&one.join("shards")))?;
-    let two = dir.path().join("two");
-    let (n2, s2, _) = end_to_end(&rt, &two, 2, &Store::folder(&two.join("shards")))?;
-    let rate1 = n1 as f64 / s1;
-    let rate2 = n2 as f64 / s2;
-    // The same one-worker run into a real S3 store on loopback.
+    // One worker into a folder and into a real S3 store on loopback,
+    // alternated: this VM's speed drifts by 10-20 % between runs, so the
+    // ratio is one of medians over interleaved runs.
     let s3 = actaim_store::seaweed::SeaweedFs::start(&dir.path().join("seaweedfs"))
         .map_err(|e| anyhow::anyhow!("starting SeaweedFS: {e}"))?;
     s3.create_bucket("bench")
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let s3_store = Store {
-        url: "s3://bench/one".into(),
-        env: s3.env(),
-    };
-    let (n3, s3_s, committed) = end_to_end(&rt, &dir.path().join("s3"), 1, &s3_store)?;
-    let rate_s3 = n3 as f64 / s3_s;
+    let (mut folder_rates, mut s3_rates) = (Vec::new(), Vec::new());
+    let mut committed = Vec::new();
+    let mut n1 = 0;
+    for round in 0..STORE_ROUNDS {
+        let one = dir.path().join(format!("one-{round}"));
+        let (n, s, _) = end_to_end(&rt, &one, 1, &Store::folder(&one.join("shards")))?;
+        folder_rates.push(n as f64 / s);
+        n1 = n;
+        let s3_store = Store {
+            url: format!("s3://bench/one-{round}"),
+            env: s3.env(),
+        };
+        let (n, s, c) = end_to_end(&rt, &dir.path().join(format!("s3-{round}")), 1, &s3_store)?;
+        s3_rates.push(n as f64 / s);
+        committed = c;
+    }
+    let rate1 = median(&mut folder_rates);
+    let rate_s3 = median(&mut s3_rates);
+    let two = dir.path().join("two");
+    let (n2, s2, _) = end_to_end(&rt, &two, 2, &Store::folder(&two.join("shards")))?;
+    let rate2 = n2 as f64 / s2;
     let set = actaim_store::ShardSet::from_entries(
         committed,
         "the bench's coordinator",

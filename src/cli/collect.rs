@@ -249,7 +249,7 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
         status.successes,
         100.0 * status.successes as f64 / status.actions_completed.max(1) as f64,
         status.tasks.len(),
-        shards,
+        shards.entries().len(),
         a.out.join("shards").display()
     );
     Ok(())
@@ -267,14 +267,15 @@ fn collection_bar(total: u64) -> ProgressBar {
 /// processes writing `out/shards`. When the bootstrap is done and no
 /// encoder exists, `on_bootstrap` is called with the workers idle (e.g. to
 /// train and publish one); the collection then goes on. Returns the final
-/// status and the number of committed shards.
+/// status and the committed shards (exactly the coordinator's list, which
+/// includes a shard whose worker died before promoting it).
 pub(super) fn collect_campaign(
     config: CampaignConfig,
     out: &std::path::Path,
     workers: usize,
     encoder: Option<&PathBuf>,
     mut on_bootstrap: impl FnMut(&Shared) -> anyhow::Result<()>,
-) -> anyhow::Result<(actaim_coordinator::Status, usize)> {
+) -> anyhow::Result<(actaim_coordinator::Status, Arc<actaim_store::ShardSet>)> {
     let campaign = Campaign::open(config, &out.join("coordinator"))?;
     let shared = Shared::new(campaign);
     publish_initial(&shared, encoder)?;
@@ -350,6 +351,6 @@ pub(super) fn collect_campaign(
     let _ = stop_tx.send(());
     let _ = rt.block_on(server);
     let s = result?;
-    let committed = shared.lock().shards().len();
+    let committed = super::store::committed_in(&shared, "the run's coordinator");
     Ok((s, committed))
 }

@@ -114,17 +114,6 @@ fn options(base: TrainOptions, epochs: u32, seed: u64) -> TrainOptions {
     }
 }
 
-/// The run folder's committed shards (the main job stays on its folder).
-fn folder_shards(layout: &RunLayout) -> anyhow::Result<actaim_trainer::data::Shards> {
-    let dir = layout.shards();
-    let set = actaim_store::ShardSet::from_store(
-        &dir.display().to_string(),
-        &actaim_store::S3Options::default(),
-    )
-    .with_context(|| format!("listing the shards in {}", dir.display()))?;
-    Ok(std::sync::Arc::new(set))
-}
-
 fn after_training(s: &RunSummary) -> anyhow::Result<()> {
     let png = super::train::plot_curves(s)?;
     super::train::print_summary(s, &png);
@@ -138,8 +127,9 @@ fn bootstrap_encoder(
     shared: &actaim_coordinator::Shared,
 ) -> anyhow::Result<()> {
     let opts = options(TrainOptions::autoencoder(), a.ae_epochs, a.eval.seed);
+    // Exactly what the coordinator counted, promoted or not yet.
     let s = train_autoencoder(
-        &folder_shards(layout)?,
+        &super::store::committed_in(shared, "the bootstrap"),
         &layout.model_dir("autoencoder"),
         &opts,
         128,
@@ -170,7 +160,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let mut stages = Stages::open(layout.stages());
     let total = Instant::now();
 
-    stages.time("collect", || {
+    let shards = stages.time("collect", || {
         let (s, shards) =
             super::collect::collect_campaign(config, &a.out, a.workers, None, |shared| {
                 bootstrap_encoder(&layout, &a, shared)
@@ -179,9 +169,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             "collected {} interactions ({} successes by the labels) over {} tasks into {shards} shards",
             s.actions_completed,
             s.successes,
-            s.tasks.len()
+            s.tasks.len(),
+            shards = shards.entries().len()
         );
-        Ok(())
+        Ok(shards)
     })?;
     let encoder = layout
         .model_dir("autoencoder")
@@ -194,7 +185,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     ] {
         stages.time(&format!("train {}", run.name()), || {
             let s = train_model(
-                &folder_shards(&layout)?,
+                &shards,
                 &encoder,
                 &layout.model_dir(run.name()),
                 &options(TrainOptions::actaim(), epochs, seed),
@@ -208,7 +199,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         let opts = options(TrainOptions::actaim(), a.goal_epochs, seed);
         let s = train_goal(
             &layout.checkpoint("actaim"),
-            &folder_shards(&layout)?,
+            &shards,
             &layout.model_dir("goal"),
             &opts,
             DeviceChoice::Cpu,

@@ -73,6 +73,27 @@ impl ShardsArgs {
     }
 }
 
+/// A committed shard as readers take it.
+pub fn entry_of(s: actaim_coordinator::records::ShardRecord) -> ShardEntry {
+    ShardEntry {
+        name: s.shard,
+        url: s.location,
+        bytes: Some(s.bytes),
+        sha256: Some(s.sha256).filter(|x| !x.is_empty()),
+    }
+}
+
+/// The shards an in-process coordinator committed (durable ones: the
+/// caller's campaign has acknowledged them).
+pub fn committed_in(shared: &actaim_coordinator::Shared, source: &str) -> Arc<ShardSet> {
+    let entries = shared.lock().shards().into_iter().map(entry_of).collect();
+    Arc::new(ShardSet::from_entries(
+        entries,
+        source,
+        &S3Options::default(),
+    ))
+}
+
 /// The shards a coordinator committed, in its order.
 pub fn committed_list(url: &str, token: Option<String>) -> anyhow::Result<Vec<ShardEntry>> {
     let rt = tokio::runtime::Builder::new_current_thread()

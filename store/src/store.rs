@@ -107,7 +107,13 @@ impl ShardStore {
                         what: "opening the folder".into(),
                         source,
                     })?
-                    .with_fsync(true);
+                    // The writer fsyncs each shard before its upload; the
+                    // promotion's rename need not be durable: one lost in a
+                    // crash leaves the shard in pending/, where readers of
+                    // the coordinator's list find it and a successor or gc
+                    // promotes it again. (Two directory fsyncs per batch
+                    // cost a third of a worker's rate here.)
+                    .with_fsync(false);
                 (Arc::new(fs), canonical.clone(), Key::default())
             }
             Location::S3 { bucket, prefix } => {

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 use std::process::Command;
+use std::sync::Arc;
 use std::time::Instant;
 
 use actaim_encoder::EncoderDescription;
@@ -17,7 +18,7 @@ use crate::data::{Dataset, Labels, LoaderConfig, Split};
 use crate::error::{Error, Result};
 use crate::model::{ActAim, Backbone, Inputs, ModelConfig};
 use crate::optim::Adam;
-use crate::train::codes;
+use crate::train::{TrainOptions, codes};
 
 /// The figures.
 #[derive(Clone, Debug, Serialize)]
@@ -128,8 +129,11 @@ fn bench_loader() -> LoaderConfig {
 /// If the shards hold no labeled batch, or libtorch fails.
 pub fn loader_against_step(shards: crate::data::Shards) -> Result<(f64, f64)> {
     let input = EncoderDescription::default_for(128, 128)?.input;
-    let dataset = Dataset::open(shards, input, bench_loader())?;
-    Ok((loader_rate(&dataset), actaim_rate(&dataset)?))
+    let loader = Dataset::open(Arc::clone(&shards), input, bench_loader())?;
+    // The step on batches as ActAIM's training draws them (several samples
+    // of a task together).
+    let training = Dataset::open(shards, input, TrainOptions::actaim().loader())?;
+    Ok((loader_rate(&loader), actaim_rate(&training)?))
 }
 
 /// The venv python that libtorch came from (`.libtorch` -> `<root>/libtorch`,

@@ -77,7 +77,7 @@ impl TrainOptions {
         }
     }
 
-    fn loader(&self) -> LoaderConfig {
+    pub fn loader(&self) -> LoaderConfig {
         LoaderConfig {
             batch_size: self.batch_size,
             shuffle_buffer: self.shuffle_buffer,

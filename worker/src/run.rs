@@ -126,10 +126,7 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         reconciled,
         ..WorkerSummary::default()
     };
-    let place = Place {
-        store: &store,
-        spool: &spool,
-    };
+    let mut in_flight: Option<tokio::task::JoinHandle<Result<(u64, u64)>>> = None;
     let batch = reg.max_batch.max(1);
     while !stop.load(Ordering::SeqCst) {
         let resp = with_retry("lease", options.patience, || {
@@ -196,36 +193,25 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             None
         };
         let t0 = std::time::Instant::now();
-        let outcome = work_on(
-            &mut client,
-            &options,
-            place,
-            &worker_id,
-            &lease,
-            &mut tasks,
-            encoder,
-            &settings,
-            &pool,
+        let written = execute_and_write(
+            &client, &options, &spool, &worker_id, &lease, &mut tasks, encoder, &settings, &pool,
         )
         .await;
+        // The previous batch's upload and commit ran during this one's
+        // simulation; at most one is in flight.
+        settle(&mut summary, in_flight.take()).await?;
+        let w = written?;
+        in_flight = Some(tokio::spawn(finalize(
+            client.clone(),
+            options.clone(),
+            store.clone(),
+            spool.clone(),
+            worker_id.clone(),
+            w,
+        )));
         summary.batch_s += t0.elapsed().as_secs_f64();
-        match outcome {
-            Ok((counted, shards)) => {
-                summary.counted += counted;
-                summary.shards += shards;
-            }
-            Err(Error::Rpc(s))
-                if matches!(
-                    s.code(),
-                    tonic::Code::FailedPrecondition | tonic::Code::NotFound
-                ) =>
-            {
-                tracing::warn!(lease = lease.lease_id, "batch dropped: {}", s.message());
-                summary.dropped_batches += 1;
-            }
-            Err(e) => return Err(e),
-        }
     }
+    settle(&mut summary, in_flight.take()).await?;
     tracing::info!(
         worker = %worker_id,
         counted = summary.counted,
@@ -275,28 +261,61 @@ async fn fetch_encoder(
     Ok(DepthEncoder::from_bytes(&bytes)?)
 }
 
-/// Where a batch's shards go: written to the spool, uploaded to the store.
-#[derive(Clone, Copy)]
-struct Place<'a> {
-    store: &'a ShardStore,
-    spool: &'a std::path::Path,
+/// A batch executed and written to the spool, its lease kept alive.
+struct Written {
+    lease_id: u64,
+    results: Vec<pb::ActionResult>,
+    shards: Vec<actaim_shards::ShardInfo>,
+    keepalive: tokio::task::JoinHandle<()>,
 }
 
-/// One batch: execute, write one shard set, upload, report, commit,
-/// promote. Returns (counted, shards committed). Keeps the lease alive
-/// meanwhile.
+/// Adds a finished batch's outcome to the summary. A batch whose lease went
+/// stale or unknown is dropped (its actions are redone elsewhere); other
+/// errors stop the worker.
+async fn settle(
+    summary: &mut WorkerSummary,
+    batch: Option<tokio::task::JoinHandle<Result<(u64, u64)>>>,
+) -> Result<()> {
+    let Some(batch) = batch else {
+        return Ok(());
+    };
+    let outcome = batch
+        .await
+        .map_err(|e| Error::Protocol(format!("the upload task ended: {e}")))?;
+    match outcome {
+        Ok((counted, shards)) => {
+            summary.counted += counted;
+            summary.shards += shards;
+            Ok(())
+        }
+        Err(Error::Rpc(s))
+            if matches!(
+                s.code(),
+                tonic::Code::FailedPrecondition | tonic::Code::NotFound
+            ) =>
+        {
+            tracing::warn!("batch dropped: {}", s.message());
+            summary.dropped_batches += 1;
+            Ok(())
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// One batch, first half: execute and write one shard set into the spool.
+/// Starts the lease's keepalive, which [`finalize`] stops.
 #[allow(clippy::too_many_arguments)]
-async fn work_on(
-    client: &mut Client,
+async fn execute_and_write(
+    client: &Client,
     options: &WorkerOptions,
-    place: Place<'_>,
+    spool: &std::path::Path,
     worker_id: &str,
     lease: &pb::Lease,
     tasks: &mut HashMap<String, TaskContext>,
     encoder: Option<Arc<DepthEncoder>>,
     settings: &CampaignSettings,
     pool: &Arc<rayon::ThreadPool>,
-) -> Result<(u64, u64)> {
+) -> Result<Written> {
     let task_id = lease
         .task
         .as_ref()
@@ -343,7 +362,7 @@ async fn work_on(
     let version = lease.encoder_version;
     let settings_c = settings.clone();
     let lease_id = lease.lease_id;
-    let out_dir = place.spool.to_path_buf();
+    let out_dir = spool.to_path_buf();
     // Unique even if a restarted coordinator hands out a lease id again.
     let stamp = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -381,23 +400,53 @@ async fn work_on(
         }
     };
     tasks.insert(task_id, ctx);
+    Ok(Written {
+        lease_id,
+        results,
+        shards,
+        keepalive,
+    })
+}
+
+/// One batch, second half: upload, report, commit, promote; deletes what a
+/// refused batch left. Returns (counted, shards committed).
+async fn finalize(
+    mut client: Client,
+    options: WorkerOptions,
+    store: ShardStore,
+    spool: PathBuf,
+    worker_id: String,
+    w: Written,
+) -> Result<(u64, u64)> {
+    let Written {
+        lease_id,
+        results,
+        shards,
+        keepalive,
+    } = w;
     let names: Vec<String> = shards.iter().map(|s| s.file_name.clone()).collect();
     let files: Vec<PathBuf> = shards.iter().map(|s| s.path.clone()).collect();
     let mut uploaded = Vec::with_capacity(shards.len());
     for s in &shards {
-        match storage::upload(place.store, &s.path, &s.file_name, options.patience).await {
+        match storage::upload(&store, &s.path, &s.file_name, options.patience).await {
             Ok(u) => uploaded.push(u),
             Err(e) => {
                 // Given up: the lease expires and its actions are redone.
                 keepalive.abort();
-                storage::discard(place.store, &names, &files).await;
+                storage::discard(&store, &names, &files).await;
                 return Err(e);
             }
         }
     }
     failpoint("after-upload");
     let outcome = report_and_commit(
-        client, options, worker_id, lease_id, results, &shards, &uploaded,
+        &mut client,
+        &options,
+        &worker_id,
+        lease_id,
+        results,
+        &shards,
+        &uploaded,
     )
     .await;
     keepalive.abort();
@@ -405,16 +454,32 @@ async fn work_on(
         Ok(_) => {
             failpoint("after-commit");
             for name in &names {
-                storage::promote(place.store, name, options.patience).await;
+                storage::promote(&store, name, options.patience).await;
             }
-            if place.store.local_pending_dir().as_deref() != Some(place.spool) {
+            if store.local_pending_dir().as_deref() != Some(spool.as_path()) {
                 for f in &files {
                     let _ = std::fs::remove_file(f);
                 }
             }
         }
         // Refused: these objects must never be mistaken for committed shards.
-        Err(_) => storage::discard(place.store, &names, &files).await,
+        Err(Error::Rpc(st))
+            if matches!(
+                st.code(),
+                tonic::Code::FailedPrecondition
+                    | tonic::Code::NotFound
+                    | tonic::Code::InvalidArgument
+            ) =>
+        {
+            storage::discard(&store, &names, &files).await;
+        }
+        // No answer: the commit may have counted. The uploads stay pending
+        // for this worker's successor to settle with the coordinator.
+        Err(e) => {
+            tracing::warn!(
+                "commit unanswered ({e}); its uploads stay in pending/ for reconciliation"
+            );
+        }
     }
     outcome
 }
