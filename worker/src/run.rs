@@ -126,7 +126,6 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         reconciled,
         ..WorkerSummary::default()
     };
-    let mut in_flight: Option<tokio::task::JoinHandle<Result<(u64, u64)>>> = None;
     let batch = reg.max_batch.max(1);
     while !stop.load(Ordering::SeqCst) {
         let resp = with_retry("lease", options.patience, || {
@@ -166,7 +165,7 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
                 .get(&task.task_id)
                 .map(TaskContext::points_and_eye)
                 .unwrap_or_default();
-            with_retry("observation", options.patience, || {
+            let reported = with_retry("observation", options.patience, || {
                 let mut c = client.clone();
                 let req = pb::ReportObservationRequest {
                     worker_id: worker_id.clone(),
@@ -176,7 +175,19 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
                 };
                 async move { c.report_observation(req).await.map(|_| ()) }
             })
-            .await?;
+            .await;
+            match reported {
+                // The lease went stale or was forgotten by a restarted
+                // coordinator: the observation is asked for again.
+                Err(Error::Rpc(s)) if dropped(&s) => {
+                    tracing::warn!(
+                        lease = lease.lease_id,
+                        "observation dropped: {}",
+                        s.message()
+                    );
+                }
+                other => other?,
+            }
             continue;
         }
         let encoder = if lease.encoder_version > 0 {
@@ -197,21 +208,22 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             &client, &options, &spool, &worker_id, &lease, &mut tasks, encoder, &settings, &pool,
         )
         .await;
-        // The previous batch's upload and commit ran during this one's
-        // simulation; at most one is in flight.
-        settle(&mut summary, in_flight.take()).await?;
+        // Upload and commit before the next lease: overlapping them with
+        // the next batch would let commit timing reorder the coordinator's
+        // round planning, and the same seed would no longer give the same
+        // campaign.
         let w = written?;
-        in_flight = Some(tokio::spawn(finalize(
+        let finalized = tokio::spawn(finalize(
             client.clone(),
             options.clone(),
             store.clone(),
             spool.clone(),
             worker_id.clone(),
             w,
-        )));
+        ));
+        settle(&mut summary, finalized).await?;
         summary.batch_s += t0.elapsed().as_secs_f64();
     }
-    settle(&mut summary, in_flight.take()).await?;
     tracing::info!(
         worker = %worker_id,
         counted = summary.counted,
@@ -261,6 +273,15 @@ async fn fetch_encoder(
     Ok(DepthEncoder::from_bytes(&bytes)?)
 }
 
+/// Whether the coordinator refused a request because its lease went stale
+/// or is unknown (a restart forgets leases): the work is redone elsewhere.
+fn dropped(s: &tonic::Status) -> bool {
+    matches!(
+        s.code(),
+        tonic::Code::FailedPrecondition | tonic::Code::NotFound
+    )
+}
+
 /// A batch executed and written to the spool, its lease kept alive.
 struct Written {
     lease_id: u64,
@@ -274,11 +295,8 @@ struct Written {
 /// errors stop the worker.
 async fn settle(
     summary: &mut WorkerSummary,
-    batch: Option<tokio::task::JoinHandle<Result<(u64, u64)>>>,
+    batch: tokio::task::JoinHandle<Result<(u64, u64)>>,
 ) -> Result<()> {
-    let Some(batch) = batch else {
-        return Ok(());
-    };
     let outcome = batch
         .await
         .map_err(|e| Error::Protocol(format!("the upload task ended: {e}")))?;
@@ -288,12 +306,7 @@ async fn settle(
             summary.shards += shards;
             Ok(())
         }
-        Err(Error::Rpc(s))
-            if matches!(
-                s.code(),
-                tonic::Code::FailedPrecondition | tonic::Code::NotFound
-            ) =>
-        {
+        Err(Error::Rpc(s)) if dropped(&s) => {
             tracing::warn!("batch dropped: {}", s.message());
             summary.dropped_batches += 1;
             Ok(())
