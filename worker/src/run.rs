@@ -452,6 +452,7 @@ async fn finalize(
         }
     }
     failpoint("after-upload");
+    let mut committed = Vec::with_capacity(names.len());
     let outcome = report_and_commit(
         &mut client,
         &options,
@@ -460,15 +461,24 @@ async fn finalize(
         results,
         &shards,
         &uploaded,
+        &mut committed,
     )
     .await;
     keepalive.abort();
+    if !committed.is_empty() {
+        failpoint("after-commit");
+    }
+    // What was acknowledged is promoted, whatever happened to the rest.
+    for name in &committed {
+        storage::promote(&store, name, options.patience).await;
+    }
+    let uncommitted: Vec<String> = names
+        .iter()
+        .filter(|n| !committed.contains(n))
+        .cloned()
+        .collect();
     match &outcome {
         Ok(_) => {
-            failpoint("after-commit");
-            for name in &names {
-                storage::promote(&store, name, options.patience).await;
-            }
             if store.local_pending_dir().as_deref() != Some(spool.as_path()) {
                 for f in &files {
                     let _ = std::fs::remove_file(f);
@@ -484,7 +494,15 @@ async fn finalize(
                     | tonic::Code::InvalidArgument
             ) =>
         {
-            storage::discard(&store, &names, &files).await;
+            let files: Vec<PathBuf> = files
+                .iter()
+                .filter(|f| {
+                    f.file_name()
+                        .is_some_and(|n| uncommitted.iter().any(|u| n == u.as_str()))
+                })
+                .cloned()
+                .collect();
+            storage::discard(&store, &uncommitted, &files).await;
         }
         // No answer: the commit may have counted. The uploads stay pending
         // for this worker's successor to settle with the coordinator.
@@ -497,6 +515,7 @@ async fn finalize(
     outcome
 }
 
+#[allow(clippy::too_many_arguments)]
 async fn report_and_commit(
     client: &mut Client,
     options: &WorkerOptions,
@@ -505,6 +524,7 @@ async fn report_and_commit(
     results: Vec<pb::ActionResult>,
     shards: &[actaim_shards::ShardInfo],
     uploaded: &[Uploaded],
+    committed: &mut Vec<String>,
 ) -> Result<(u64, u64)> {
     with_retry("report", options.patience, || {
         let mut c = client.clone();
@@ -531,6 +551,7 @@ async fn report_and_commit(
             async move { c.commit_shard(req).await.map(|r| r.into_inner().counted) }
         })
         .await?;
+        committed.push(s.file_name.clone());
     }
     Ok((counted, shards.len() as u64))
 }
