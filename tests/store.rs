@@ -172,18 +172,59 @@ fn a_campaign_collected_into_s3_trains_from_the_coordinators_list() {
     drop(coord);
 }
 
-/// Interactions by action id, every decoded field but the lease (and the
+/// An interaction's identity that does not depend on scheduling: its task,
+/// round and action (drawn from per-task seeds). Action and lease ids do:
+/// the coordinator numbers actions in the order it plans rounds, which
+/// follows commit timing.
+type Key = (String, u32, [u32; 10]);
+
+/// Interactions by [`Key`], every decoded field but the ids (and the
 /// wall-clock log times, which the record does not hold).
-fn contents(set: actaim_store::ShardSet) -> BTreeMap<u64, String> {
+fn contents(set: actaim_store::ShardSet) -> BTreeMap<Key, actaim_shards::Interaction> {
     let mut out = BTreeMap::new();
     for e in set.entries() {
         for r in set.open(e).unwrap().interactions() {
             let mut i = r.unwrap().interaction;
             i.lease_id = 0;
-            out.insert(i.action_index, format!("{i:?}"));
+            i.action_index = 0;
+            let key = (i.task_id.clone(), i.round, i.action.map(f32::to_bits));
+            assert!(out.insert(key, i).is_none(), "an action twice");
         }
     }
     out
+}
+
+/// The ids whose interactions differ, and the first difference in short.
+fn differences(
+    a: &BTreeMap<Key, actaim_shards::Interaction>,
+    b: &BTreeMap<Key, actaim_shards::Interaction>,
+) -> (Vec<Key>, String) {
+    let ids: Vec<Key> = a
+        .keys()
+        .chain(b.keys())
+        .cloned()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .filter(|id| a.get(id) != b.get(id))
+        .collect();
+    let short = |i: Option<&actaim_shards::Interaction>| {
+        i.map_or("missing".to_owned(), |i| {
+            format!(
+                "{} round {} action {:?} label {} change {} encoder {} poses {}",
+                i.task_id,
+                i.round,
+                i.action,
+                i.label,
+                i.embedding_change,
+                i.encoder_version,
+                i.gripper_trajectory.len()
+            )
+        })
+    };
+    let first = ids.first().map_or(String::new(), |id| {
+        format!("{id:?}: {} | {}", short(a.get(id)), short(b.get(id)))
+    });
+    (ids, first)
 }
 
 #[test]
@@ -210,9 +251,11 @@ fn the_same_collection_to_a_folder_and_to_s3_gives_the_same_interactions() {
         ));
     }
     assert_eq!(got[0].len(), SMALL_TOTAL);
-    assert_eq!(
-        got[0], got[1],
-        "the folder and the bucket hold different interactions"
+    let (ids, first) = differences(&got[0], &got[1]);
+    assert!(
+        ids.is_empty(),
+        "the folder and the bucket hold different interactions for {} actions; {first}",
+        ids.len()
     );
 }
 
