@@ -102,7 +102,8 @@ pub(super) fn load_campaign(path: &Option<PathBuf>) -> anyhow::Result<CampaignCo
     })
 }
 
-fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+/// A two-thread runtime for the CLI's async parts.
+pub(super) fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()

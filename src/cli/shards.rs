@@ -10,6 +10,7 @@ use anyhow::Context;
 use clap::Subcommand;
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 
+use super::collect::runtime;
 use super::store::{S3Args, committed_list};
 use super::token::TokenArgs;
 
@@ -181,14 +182,6 @@ impl Local {
     fn path(&self) -> &Path {
         &self.path
     }
-}
-
-fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("starting the async runtime")
 }
 
 struct GcArgs<'a> {
