@@ -172,23 +172,20 @@ fn a_campaign_collected_into_s3_trains_from_the_coordinators_list() {
     drop(coord);
 }
 
-/// An interaction's identity that does not depend on scheduling: its task,
-/// round and action (drawn from per-task seeds). Action and lease ids do:
-/// the coordinator numbers actions in the order it plans rounds, which
-/// follows commit timing.
-type Key = (String, u32, [u32; 10]);
+/// An interaction's identity: its action id, which names task, round and
+/// place in the round (not the order in which rounds were planned).
+type Key = u64;
 
-/// Interactions by [`Key`], every decoded field but the ids (and the
-/// wall-clock log times, which the record does not hold).
+/// Interactions by action id, every decoded field but the lease id (leases
+/// are numbered in hand-out order, which follows scheduling; the wall-clock
+/// log times are not in the record).
 fn contents(set: actaim_store::ShardSet) -> BTreeMap<Key, actaim_shards::Interaction> {
     let mut out = BTreeMap::new();
     for e in set.entries() {
         for r in set.open(e).unwrap().interactions() {
             let mut i = r.unwrap().interaction;
             i.lease_id = 0;
-            i.action_index = 0;
-            let key = (i.task_id.clone(), i.round, i.action.map(f32::to_bits));
-            assert!(out.insert(key, i).is_none(), "an action twice");
+            assert!(out.insert(i.action_index, i).is_none(), "an action twice");
         }
     }
     out

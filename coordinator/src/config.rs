@@ -9,6 +9,7 @@ use actaim_sampler::SamplerConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::records::{MAX_ACTIONS_PER_TASK_ROUND, MAX_ROUNDS};
 
 /// Which (object, state, view) tasks the campaign covers.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -129,6 +130,18 @@ impl CampaignConfig {
             .map_err(|e| Error::Config(e.to_string()))?;
         if self.rounds == 0 {
             return Err(Error::Config("rounds must be >= 1".into()));
+        }
+        if self.rounds > MAX_ROUNDS {
+            return Err(Error::Config(format!(
+                "rounds must be <= {MAX_ROUNDS}, got {}",
+                self.rounds
+            )));
+        }
+        if self.bootstrap_actions_per_task >= MAX_ACTIONS_PER_TASK_ROUND {
+            return Err(Error::Config(format!(
+                "bootstrap_actions_per_task must be < {MAX_ACTIONS_PER_TASK_ROUND}, got {}",
+                self.bootstrap_actions_per_task
+            )));
         }
         if !(self.lease_timeout_s.is_finite() && self.lease_timeout_s > 0.0) {
             return Err(Error::Config(format!(

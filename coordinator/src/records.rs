@@ -67,6 +67,30 @@ pub struct ActionRecord {
 /// The round number of bootstrap actions.
 pub const BOOTSTRAP_ROUND: u32 = u32::MAX;
 
+/// Most adaptive rounds a campaign may have (action ids keep 12 bits for
+/// the round, one code of which is the bootstrap).
+pub const MAX_ROUNDS: u32 = (1 << 12) - 2;
+/// Most actions of one task in one round (20 bits of the id).
+pub const MAX_ACTIONS_PER_TASK_ROUND: u32 = 1 << 20;
+/// Most tasks (ids stay below 2^53, exact in JSON doubles).
+pub const MAX_TASKS: usize = (1 << 21) - 1;
+
+/// An action's id, from what the action is rather than from when it was
+/// drawn: task, round and place in its round. Rounds of different tasks are
+/// planned in an order that follows commit timing; ids drawn from a counter
+/// would follow it too, and the same seed would give different ids (and a
+/// different shard order in the trainer). The task is stored plus one, so
+/// that every id is >= 2^32 and never meets an id of a campaign made before
+/// ids were structured (a counter from 0).
+pub fn action_id(task: usize, round: u32, index: u32) -> u64 {
+    let code = if round == BOOTSTRAP_ROUND {
+        0
+    } else {
+        u64::from(round) + 1
+    };
+    ((task as u64 + 1) << 32) | (code << 20) | u64::from(index)
+}
+
 /// Visible object points and the camera eye.
 pub type Observation = (Vec<[f32; 3]>, [f32; 3]);
 
@@ -136,7 +160,7 @@ pub struct WorkerRecord {
 /// Campaign-wide counters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
-    /// Next action id.
+    /// Actions made so far (ids come from [`action_id`]).
     pub next_action: u64,
     /// Next lease id (memory only between starts; see `epoch`).
     pub next_lease: u64,

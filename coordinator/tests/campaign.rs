@@ -348,3 +348,83 @@ fn a_worker_registering_under_its_name_again_retires_the_old_one() {
     let (b, _) = c.register_worker_deferred("", 1, 10).unwrap();
     assert!(a.predecessors.is_empty() && b.predecessors.is_empty());
 }
+
+/// Runs a two-task campaign with two workers; with `slow_first`, the
+/// first task's round 0 is reported a turn late, as by a slow worker, so
+/// that the other task's round 1 is planned first. Every action made:
+/// id -> (task, round, values).
+fn two_tasks_committed(
+    slow_first: bool,
+) -> std::collections::BTreeMap<u64, (String, u32, Vec<u32>)> {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = tiny_without_bootstrap();
+    config.tasks.instances = vec![0, 1];
+    let mut c = Campaign::open(config, dir.path()).unwrap();
+    c.publish_encoder(vec![0]).unwrap();
+    let workers = [
+        c.register_worker("a", 1, 0).unwrap(),
+        c.register_worker("b", 1, 0).unwrap(),
+    ];
+    let mut made = std::collections::BTreeMap::new();
+    let mut late = Vec::new();
+    let mut first_task = None;
+    let mut now = 1;
+    for turn in 0.. {
+        assert!(turn < 100, "the campaign does not finish");
+        let mut held = Vec::new();
+        let mut done = 0;
+        for w in &workers {
+            match c.lease(w, 8, now).unwrap() {
+                LeaseOutcome::Lease(l) => held.push((w, l)),
+                LeaseOutcome::Done => done += 1,
+                LeaseOutcome::RetryAfterMs(_) => {}
+            }
+            now += 1;
+        }
+        if done == workers.len() && late.is_empty() {
+            break;
+        }
+        let mut now_late = Vec::new();
+        for (w, l) in held {
+            let first = first_task.get_or_insert_with(|| l.task.id()).clone();
+            if slow_first && !l.needs_observation && l.task.id() == first && l.actions[0].2 == 0 {
+                now_late.push((w, l));
+            } else {
+                late.push((w, l));
+            }
+        }
+        for (w, l) in std::mem::replace(&mut late, now_late) {
+            if l.needs_observation {
+                c.report_observation(w, l.lease_id, &points(), &[2.0, 0.0, 1.0], now)
+                    .unwrap();
+                continue;
+            }
+            let shard = format!("s{}", l.lease_id);
+            let mut r = results(&l, &shard, false);
+            for (x, a) in r.iter_mut().zip(&l.actions) {
+                x.label = a.1[0] > a.1[1];
+                x.embedding_change = if x.label { 0.5 } else { 0.01 };
+            }
+            c.report(w, l.lease_id, &r, now).unwrap();
+            c.commit_shard(w, &shard, 10, r.len() as u64, &shard, SHA, now)
+                .unwrap();
+            for a in &l.actions {
+                let bits = a.1.iter().map(|v| v.to_bits()).collect();
+                made.insert(a.0, (l.task.id(), a.2, bits));
+            }
+            now += 1;
+        }
+    }
+    made
+}
+
+#[test]
+fn action_ids_name_what_an_action_is_not_when_it_was_planned() {
+    let even = two_tasks_committed(false);
+    let uneven = two_tasks_committed(true);
+    assert_eq!(even.len(), 16, "2 tasks x 2 rounds x 4 actions");
+    assert_eq!(
+        even, uneven,
+        "the same seed gave other ids when a task's commits came late"
+    );
+}

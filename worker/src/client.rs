@@ -81,3 +81,29 @@ where
         }
     }
 }
+
+/// The bytes of the coordinator's encoder bundle `version` (0: the latest),
+/// streamed in chunks, retried while the coordinator is away.
+pub async fn fetch_encoder_bytes(
+    client: &Client,
+    version: u32,
+    patience: Duration,
+) -> Result<Vec<u8>> {
+    let bytes = with_retry("fetch encoder", patience, || {
+        let mut c = client.clone();
+        async move {
+            let mut stream = c
+                .fetch_encoder(actaim_proto::v1::FetchEncoderRequest { version })
+                .await?
+                .into_inner();
+            let mut bytes = Vec::new();
+            while let Some(chunk) = stream.message().await? {
+                bytes.extend_from_slice(&chunk.data);
+            }
+            Ok(bytes)
+        }
+    })
+    .await?;
+    tracing::info!(version, bytes = bytes.len(), "encoder fetched");
+    Ok(bytes)
+}

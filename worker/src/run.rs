@@ -126,6 +126,9 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         reconciled,
         ..WorkerSummary::default()
     };
+    // The previous batch's upload and commit, run during this batch's
+    // simulation: at most one is in flight.
+    let mut in_flight: Option<tokio::task::JoinHandle<Result<(u64, u64)>>> = None;
     let batch = reg.max_batch.max(1);
     while !stop.load(Ordering::SeqCst) {
         let resp = with_retry("lease", options.patience, || {
@@ -139,6 +142,11 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         .await?;
         let lease = match resp.outcome {
             Some(pb::lease_batch_response::Outcome::Lease(l)) => l,
+            Some(pb::lease_batch_response::Outcome::RetryAfterMs(_)) if in_flight.is_some() => {
+                // The work left may wait on this worker's own commit.
+                settle(&mut summary, in_flight.take()).await?;
+                continue;
+            }
             Some(pb::lease_batch_response::Outcome::RetryAfterMs(ms)) => {
                 let wait = Duration::from_millis(u64::from(ms.clamp(10, 5000)));
                 tokio::time::sleep(wait).await;
@@ -208,22 +216,22 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             &client, &options, &spool, &worker_id, &lease, &mut tasks, encoder, &settings, &pool,
         )
         .await;
-        // Upload and commit before the next lease: overlapping them with
-        // the next batch would let commit timing reorder the coordinator's
-        // round planning, and the same seed would no longer give the same
-        // campaign.
+        // Commit timing may reorder the coordinator's round planning across
+        // tasks; action ids name task, round and place, so the same seed
+        // still gives the same interactions under the same ids.
+        settle(&mut summary, in_flight.take()).await?;
         let w = written?;
-        let finalized = tokio::spawn(finalize(
+        in_flight = Some(tokio::spawn(finalize(
             client.clone(),
             options.clone(),
             store.clone(),
             spool.clone(),
             worker_id.clone(),
             w,
-        ));
-        settle(&mut summary, finalized).await?;
+        )));
         summary.batch_s += t0.elapsed().as_secs_f64();
     }
+    settle(&mut summary, in_flight.take()).await?;
     tracing::info!(
         worker = %worker_id,
         counted = summary.counted,
@@ -254,22 +262,7 @@ async fn fetch_encoder(
     version: u32,
     patience: Duration,
 ) -> Result<DepthEncoder> {
-    let bytes = with_retry("fetch encoder", patience, || {
-        let mut c = client.clone();
-        async move {
-            let mut stream = c
-                .fetch_encoder(pb::FetchEncoderRequest { version })
-                .await?
-                .into_inner();
-            let mut bytes = Vec::new();
-            while let Some(chunk) = stream.next().await {
-                bytes.extend_from_slice(&chunk?.data);
-            }
-            Ok(bytes)
-        }
-    })
-    .await?;
-    tracing::info!(version, bytes = bytes.len(), "encoder fetched");
+    let bytes = crate::client::fetch_encoder_bytes(client, version, patience).await?;
     Ok(DepthEncoder::from_bytes(&bytes)?)
 }
 
@@ -295,8 +288,11 @@ struct Written {
 /// errors stop the worker.
 async fn settle(
     summary: &mut WorkerSummary,
-    batch: tokio::task::JoinHandle<Result<(u64, u64)>>,
+    batch: Option<tokio::task::JoinHandle<Result<(u64, u64)>>>,
 ) -> Result<()> {
+    let Some(batch) = batch else {
+        return Ok(());
+    };
     let outcome = batch
         .await
         .map_err(|e| Error::Protocol(format!("the upload task ended: {e}")))?;

@@ -9,7 +9,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{Campaign, stable_task_hash};
 use crate::error::{Error, Result};
-use crate::records::{ActionRecord, ActionState, BOOTSTRAP_ROUND};
+use crate::records::{
+    ActionRecord, ActionState, BOOTSTRAP_ROUND, MAX_ACTIONS_PER_TASK_ROUND, MAX_TASKS, action_id,
+};
 use crate::store::Changes;
 
 impl Campaign {
@@ -17,11 +19,21 @@ impl Campaign {
         &mut self,
         task: usize,
         round: u32,
+        index: usize,
         values: [f32; 10],
         from_gmm: bool,
         c: &mut Changes,
     ) -> Result<u64> {
-        let id = self.counters.next_action;
+        if task > MAX_TASKS || index >= MAX_ACTIONS_PER_TASK_ROUND as usize {
+            return Err(Error::FailedPrecondition(format!(
+                "action {index} of task {task}: beyond the id space \
+                 ({MAX_TASKS} tasks, {MAX_ACTIONS_PER_TASK_ROUND} actions per round)"
+            )));
+        }
+        let id = action_id(task, round, index as u32);
+        if self.actions.contains_key(&id) {
+            return Err(Error::Store(format!("action id {id} made twice")));
+        }
         self.counters.next_action += 1;
         let record = ActionRecord {
             id,
@@ -78,10 +90,10 @@ impl Campaign {
             seed,
             BOOTSTRAP_ROUND,
         ));
-        for _ in 0..self.config.bootstrap_actions_per_task {
+        for i in 0..self.config.bootstrap_actions_per_task as usize {
             let a = random_action(surface.points(), surface.eye(), &mut rng)
                 .ok_or_else(|| Error::FailedPrecondition("task has no visible points".into()))?;
-            self.new_action(task, BOOTSTRAP_ROUND, a, false, c)?;
+            self.new_action(task, BOOTSTRAP_ROUND, i, a, false, c)?;
         }
         self.tasks[task].bootstrap_generated = true;
         Ok(true)
@@ -174,8 +186,8 @@ impl Campaign {
         if let Some(g) = p.gmm {
             self.tasks[p.task].gmm = Some(g);
         }
-        for (action, from_gmm) in p.actions {
-            self.new_action(p.task, p.round, action, from_gmm, c)?;
+        for (i, (action, from_gmm)) in p.actions.into_iter().enumerate() {
+            self.new_action(p.task, p.round, i, action, from_gmm, c)?;
         }
         self.tasks[p.task].round = Some(p.round);
         c.task(p.task, &self.tasks[p.task])?;
