@@ -8,6 +8,17 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    #[cfg(not(feature = "torch"))]
+    if let Some(sub) = std::env::args().nth(1)
+        && cli::NEED_TORCH.contains(&sub.as_str())
+    {
+        eprintln!(
+            "error: `actaim {sub}` is not in this build: it was built without libtorch \
+             (cargo feature `torch`). A default build (cargo build --release) and the \
+             actaim-trainer image have it."
+        );
+        return ExitCode::from(2);
+    }
     let args = cli::Cli::parse();
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));

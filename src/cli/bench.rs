@@ -16,6 +16,7 @@ pub enum BenchCommand {
     },
     /// Training samples/s (autoencoder, ActAIM), the same step in PyTorch,
     /// and the data loader's rate.
+    #[cfg(feature = "torch")]
     Train {
         /// One JSON object instead of the table.
         #[arg(long)]
@@ -37,6 +38,7 @@ pub enum BenchCommand {
 
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
+        #[cfg(feature = "torch")]
         BenchCommand::Train { json, shards } => {
             let tmp = tempfile::tempdir()?;
             let shards = match shards {

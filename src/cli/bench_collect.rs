@@ -68,6 +68,7 @@ fn random_encoder_bytes() -> anyhow::Result<Vec<u8>> {
 
 /// Collects the bench campaign with two worker processes into
 /// `dir/shards` (real shards for the trainer's bench).
+#[cfg(feature = "torch")]
 pub fn collect_shards(dir: &Path) -> anyhow::Result<std::path::PathBuf> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -340,7 +341,14 @@ pub fn run() -> anyhow::Result<CollectBench> {
         "the bench's coordinator",
         &s3.s3_options(),
     );
+    #[cfg(feature = "torch")]
     let (loader, step) = actaim_trainer::bench::loader_against_step(std::sync::Arc::new(set))?;
+    // Without libtorch there is no training step to compare with.
+    #[cfg(not(feature = "torch"))]
+    let (loader, step) = {
+        drop(set);
+        (f64::NAN, f64::NAN)
+    };
     let mut lat = lease_latencies(&rt, &dir.path().join("leases"), rate1)?;
     lat.sort_by(f64::total_cmp);
     Ok(CollectBench {

@@ -2,10 +2,13 @@
 
 mod bench;
 mod bench_collect;
+mod cluster;
 mod collect;
+#[cfg(feature = "torch")]
 mod eval;
 mod interact;
 mod objects;
+#[cfg(feature = "torch")]
 mod run;
 mod select;
 mod shards;
@@ -13,13 +16,28 @@ mod sheet;
 mod store;
 mod survey;
 mod token;
+#[cfg(feature = "torch")]
 mod train;
+#[cfg(feature = "torch")]
+mod train_campaign;
+
+/// The subcommands a build without libtorch (no `torch` feature) lacks.
+#[cfg(not(feature = "torch"))]
+pub const NEED_TORCH: [&str; 4] = ["run", "train", "eval", "report"];
 
 use clap::{Parser, Subcommand};
 
 /// Self-supervised learning of action affordances as interaction modes.
 #[derive(Parser, Debug)]
 #[command(name = "actaim", version, about, long_about = None)]
+#[cfg_attr(
+    not(feature = "torch"),
+    command(
+        after_help = "This build has no libtorch (built without the `torch` feature): \
+        run, train, eval, report and bench train are absent. A default build and the \
+        actaim-trainer image have them."
+    )
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -29,6 +47,7 @@ pub struct Cli {
 enum Command {
     /// The main job on embedded defaults: collect, train, evaluate against
     /// the baselines and write the report (resumes when rerun).
+    #[cfg(feature = "torch")]
     Run(run::RunArgs),
     /// Render every object of the library and interact with it at random;
     /// write pictures and a table.
@@ -50,11 +69,17 @@ enum Command {
     /// Train the depth autoencoder, the ActAIM model or its goal-conditional
     /// fine-tuning from committed shards.
     #[command(subcommand)]
+    #[cfg(feature = "torch")]
     Train(train::TrainCommand),
     /// Evaluate a run folder's models on the three test splits.
+    #[cfg(feature = "torch")]
     Eval(eval::EvalArgs),
     /// Write a run folder's report (report.md, metrics.json, figures).
+    #[cfg(feature = "torch")]
     Report(eval::ReportArgs),
+    /// Cluster helpers: make the shared secrets, probe the coordinator.
+    #[command(subcommand)]
+    Cluster(cluster::ClusterCommand),
     /// Measure the hot paths on one core.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -63,9 +88,12 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        #[cfg(feature = "torch")]
         Command::Run(a) => run::run(a),
         Command::Survey(a) => survey::run(a),
+        #[cfg(feature = "torch")]
         Command::Eval(a) => eval::eval(&a).map(|_| ()),
+        #[cfg(feature = "torch")]
         Command::Report(a) => eval::report(&a).map(|_| ()),
         Command::Objects(c) => objects::run(c),
         Command::Interact(a) => interact::run(a),
@@ -73,7 +101,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Worker(a) => collect::worker(a),
         Command::Collect(a) => collect::collect(a),
         Command::Shards(c) => shards::run(c),
+        #[cfg(feature = "torch")]
         Command::Train(c) => train::run(c),
+        Command::Cluster(c) => cluster::run(c),
         Command::Bench(c) => bench::run(c),
     }
 }

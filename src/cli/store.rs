@@ -8,8 +8,6 @@ use actaim_store::{S3Options, ShardEntry, ShardSet};
 use anyhow::Context;
 use clap::Args;
 
-use super::token::TokenArgs;
-
 /// How to reach an S3-compatible store; credentials and anything not given
 /// come from the standard AWS_* variables.
 #[derive(Args, Debug, Clone, Default)]
@@ -53,7 +51,8 @@ pub struct ShardsArgs {
 
 impl ShardsArgs {
     /// The shards, listed. A coordinator needs the token.
-    pub fn set(&self, token: &TokenArgs) -> anyhow::Result<Arc<ShardSet>> {
+    #[cfg(feature = "torch")]
+    pub fn set(&self, token: &super::token::TokenArgs) -> anyhow::Result<Arc<ShardSet>> {
         let s3 = self.s3.options();
         let set = match (&self.coordinator, &self.shards) {
             (Some(url), _) => {

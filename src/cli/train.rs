@@ -29,6 +29,10 @@ pub enum TrainCommand {
     Where2act(ActaimArgs),
     /// Goal-conditional fine-tuning of a trained ActAIM model.
     Goal(GoalArgs),
+    /// The trainer's part of a cluster campaign: wait for the bootstrap,
+    /// train and publish the autoencoder, wait for the end, train ActAIM
+    /// from the coordinator's committed list.
+    Campaign(super::train_campaign::CampaignArgs),
 }
 
 /// Settings every run takes.
@@ -48,11 +52,11 @@ pub struct Common {
     seed: u64,
     /// cpu, cuda or auto.
     #[arg(long, default_value = "cpu")]
-    device: DeviceChoice,
+    pub(super) device: DeviceChoice,
 }
 
 impl Common {
-    fn options(&self, mut base: TrainOptions) -> TrainOptions {
+    pub(super) fn options(&self, mut base: TrainOptions) -> TrainOptions {
         if let Some(e) = self.epochs {
             base.epochs = e;
         }
@@ -164,6 +168,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
             let shards = a.shards.set(&a.token)?;
             train_where2act(&shards, &a.encoder, &a.out, &options, a.common.device)?
         }
+        TrainCommand::Campaign(a) => return super::train_campaign::run(&a),
         TrainCommand::Goal(a) => {
             let options = a.common.options(TrainOptions {
                 epochs: 4,

@@ -13,7 +13,6 @@ use actaim_encoder::DepthEncoder;
 use actaim_proto::v1 as pb;
 use actaim_shards::ShardWriter;
 use actaim_store::{S3Options, ShardStore, Uploaded};
-use tokio_stream::StreamExt;
 
 use crate::client::{Client, connect, with_retry};
 use crate::error::{Error, Result};

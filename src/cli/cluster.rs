@@ -1,0 +1,109 @@
+//! `actaim cluster init|health`: what a cluster's containers need that a
+//! scratch image has no shell for: the shared secrets made once, and a
+//! health probe for the coordinator.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use clap::{Args, Subcommand};
+
+/// Cluster helpers.
+#[derive(Subcommand, Debug)]
+pub enum ClusterCommand {
+    /// Makes the cluster's token in a secrets folder, once (an existing
+    /// one is kept, so that a restarted cluster keeps its token).
+    Init(InitArgs),
+    /// Exits 0 if the coordinator answers gRPC health SERVING (the
+    /// container healthcheck), 1 with the reason otherwise.
+    Health(HealthArgs),
+}
+
+/// `actaim cluster init`.
+#[derive(Args, Debug)]
+pub struct InitArgs {
+    /// The secrets folder (a volume mounted read-only by the others).
+    #[arg(long)]
+    secrets: PathBuf,
+    /// User id that owns the secrets (the services' user).
+    #[arg(long, default_value_t = 65534)]
+    owner: u32,
+}
+
+/// `actaim cluster health`.
+#[derive(Args, Debug)]
+pub struct HealthArgs {
+    /// The coordinator's URL.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    coordinator: String,
+    /// Seconds to wait for an answer.
+    #[arg(long, default_value_t = 3.0)]
+    timeout_s: f64,
+}
+
+/// Runs a cluster helper.
+pub fn run(c: ClusterCommand) -> anyhow::Result<()> {
+    match c {
+        ClusterCommand::Init(a) => init(&a),
+        ClusterCommand::Health(a) => health(&a),
+    }
+}
+
+fn init(a: &InitArgs) -> anyhow::Result<()> {
+    std::fs::create_dir_all(&a.secrets)
+        .with_context(|| format!("creating {}", a.secrets.display()))?;
+    let token = a.secrets.join("token");
+    if token.exists() {
+        println!("{} exists: kept", token.display());
+        return Ok(());
+    }
+    let bytes: [u8; 32] = rand::random();
+    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    write_secret(&token, &hex, a.owner)?;
+    println!("wrote a new token to {}", token.display());
+    Ok(())
+}
+
+/// Writes `text` to `path` readable by `owner` only, atomically.
+fn write_secret(path: &Path, text: &str, owner: u32) -> anyhow::Result<()> {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = path.with_extension("part");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o400))?;
+    // Not root (a local run): the file is already ours.
+    if let Err(e) = std::os::unix::fs::chown(&tmp, Some(owner), Some(owner))
+        && e.kind() != std::io::ErrorKind::PermissionDenied
+    {
+        return Err(e).with_context(|| format!("giving {} to user {owner}", tmp.display()));
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn health(a: &HealthArgs) -> anyhow::Result<()> {
+    use tonic_health::pb::health_check_response::ServingStatus;
+    let url = a.coordinator.clone();
+    let timeout = Duration::from_secs_f64(a.timeout_s.max(0.1));
+    let status = super::collect::runtime()?.block_on(async move {
+        let channel = tonic::transport::Endpoint::from_shared(url.clone())
+            .with_context(|| format!("coordinator URL {url}"))?
+            .connect_timeout(timeout)
+            .timeout(timeout)
+            .connect()
+            .await
+            .with_context(|| format!("connecting to {url}"))?;
+        let mut client = tonic_health::pb::health_client::HealthClient::new(channel);
+        let r = client
+            .check(tonic_health::pb::HealthCheckRequest {
+                service: String::new(),
+            })
+            .await
+            .with_context(|| format!("health check of {url}"))?;
+        anyhow::Ok(r.into_inner().status)
+    })?;
+    if status != ServingStatus::Serving as i32 {
+        bail!("{} is not serving (health status {status})", a.coordinator);
+    }
+    println!("{} is serving", a.coordinator);
+    Ok(())
+}
