@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use actaim_proto::v1 as pb;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 
@@ -17,6 +18,21 @@ pub enum ClusterCommand {
     /// Exits 0 if the coordinator answers gRPC health SERVING (the
     /// container healthcheck), 1 with the reason otherwise.
     Health(HealthArgs),
+    /// The campaign's phase and counts.
+    Status(StatusArgs),
+}
+
+/// `actaim cluster status`.
+#[derive(Args, Debug)]
+pub struct StatusArgs {
+    /// The coordinator's URL.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    coordinator: String,
+    /// One JSON object instead of the line.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    token: super::token::TokenArgs,
 }
 
 /// `actaim cluster init`.
@@ -46,7 +62,63 @@ pub fn run(c: ClusterCommand) -> anyhow::Result<()> {
     match c {
         ClusterCommand::Init(a) => init(&a),
         ClusterCommand::Health(a) => health(&a),
+        ClusterCommand::Status(a) => status(&a),
     }
+}
+
+/// The campaign's status, asked until the coordinator answers (for at most
+/// `patience`).
+pub(super) async fn campaign_status(
+    client: &actaim_worker::client::Client,
+    patience: Duration,
+) -> anyhow::Result<pb::CampaignStatusResponse> {
+    Ok(
+        actaim_worker::client::with_retry("status", patience, || {
+            let mut c = client.clone();
+            async move {
+                c.campaign_status(pb::CampaignStatusRequest {})
+                    .await
+                    .map(tonic::Response::into_inner)
+            }
+        })
+        .await?,
+    )
+}
+
+fn status(a: &StatusArgs) -> anyhow::Result<()> {
+    let token = a.token.token()?;
+    let url = a.coordinator.clone();
+    let s = super::collect::runtime()?.block_on(async move {
+        let client = actaim_worker::client::connect(&url, token.as_deref())?;
+        campaign_status(&client, Duration::from_secs(10))
+            .await
+            .with_context(|| format!("asking {url} for the campaign's status"))
+    })?;
+    if a.json {
+        let v = serde_json::json!({
+            "phase": s.phase,
+            "actions_total": s.actions_total,
+            "actions_issued": s.actions_issued,
+            "actions_completed": s.actions_completed,
+            "successes": s.successes,
+            "encoder_version": s.encoder_version,
+            "workers": s.workers,
+            "lease_reissues": s.lease_reissues,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{}: {}/{} actions counted, {} successes, {} workers, encoder {}, {} re-issues",
+            s.phase,
+            s.actions_completed,
+            s.actions_total,
+            s.successes,
+            s.workers,
+            s.encoder_version,
+            s.lease_reissues
+        );
+    }
+    Ok(())
 }
 
 fn init(a: &InitArgs) -> anyhow::Result<()> {

@@ -64,6 +64,10 @@ pub struct WorkerArgs {
     /// it and settles what it left in the store.
     #[arg(long)]
     name: Option<String>,
+    /// Address of the worker's Prometheus endpoint (`GET /metrics`), e.g.
+    /// 0.0.0.0:9465 (default: none).
+    #[arg(long)]
+    metrics: Option<String>,
     #[command(flatten)]
     token: TokenArgs,
 }
@@ -178,6 +182,13 @@ pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let rt = runtime()?;
     rt.block_on(async {
+        if let Some(addr) = &a.metrics {
+            let listener = tokio::net::TcpListener::bind(addr)
+                .await
+                .with_context(|| format!("binding the metrics endpoint {addr}"))?;
+            tracing::info!(addr = %listener.local_addr()?, "metrics at /metrics");
+            tokio::spawn(actaim_worker::metrics::serve(listener, std::future::pending()));
+        }
         // SIGTERM (and Ctrl-C): finish the batch in hand, then stop.
         let s = Arc::clone(&stop);
         tokio::spawn(async move {

@@ -36,6 +36,22 @@ pub enum ShardsCommand {
         #[command(flatten)]
         s3: S3Args,
     },
+    /// Read every shard a coordinator committed, as the trainer does
+    /// (checksum, decode), and count its interactions and action ids: what
+    /// the data really holds. Fails if a shard is unreadable or an action
+    /// appears twice.
+    Verify {
+        /// The coordinator whose committed list is read.
+        #[arg(long)]
+        coordinator: String,
+        /// One JSON object instead of the line.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        s3: S3Args,
+        #[command(flatten)]
+        token: TokenArgs,
+    },
     /// List the objects of a store that no shard committed at the
     /// coordinator names (uploads of workers killed before their commit),
     /// and committed shards still waiting under pending/; with --delete,
@@ -119,6 +135,12 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        ShardsCommand::Verify {
+            coordinator,
+            json,
+            s3,
+            token,
+        } => verify(&coordinator, json, &s3.options(), token.token()?),
         ShardsCommand::Gc {
             coordinator,
             store,
@@ -206,6 +228,75 @@ struct GcRow {
     done: Option<&'static str>,
 }
 
+/// What `shards verify` found.
+#[derive(serde::Serialize)]
+struct Verified {
+    shards: usize,
+    unreadable: Vec<String>,
+    interactions: u64,
+    distinct_actions: usize,
+    duplicated_actions: usize,
+}
+
+fn verify(coordinator: &str, json: bool, s3: &S3Options, token: Option<String>) -> anyhow::Result<()> {
+    let entries = committed_list(coordinator, token)?;
+    let set = actaim_store::ShardSet::from_entries(
+        entries,
+        &format!("the shards committed at {coordinator}"),
+        s3,
+    );
+    let mut seen = BTreeSet::new();
+    let mut v = Verified {
+        shards: set.entries().len(),
+        unreadable: Vec::new(),
+        interactions: 0,
+        distinct_actions: 0,
+        duplicated_actions: 0,
+    };
+    for e in set.entries() {
+        let read = set.open(e).map_err(anyhow::Error::from).and_then(|r| {
+            r.interactions()
+                .map(|i| Ok(i?.interaction.action_index))
+                .collect::<anyhow::Result<Vec<u64>>>()
+        });
+        match read {
+            Ok(ids) => {
+                v.interactions += ids.len() as u64;
+                for id in ids {
+                    if !seen.insert(id) {
+                        v.duplicated_actions += 1;
+                    }
+                }
+            }
+            Err(err) => v.unreadable.push(format!("{}: {err:#}", e.url)),
+        }
+    }
+    v.distinct_actions = seen.len();
+    if json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} shards committed at {coordinator}: {} interactions, {} distinct actions, {} duplicated, {} unreadable",
+            v.shards,
+            v.interactions,
+            v.distinct_actions,
+            v.duplicated_actions,
+            v.unreadable.len()
+        );
+        for u in &v.unreadable {
+            println!("unreadable: {u}");
+        }
+    }
+    if !v.unreadable.is_empty() || v.duplicated_actions > 0 {
+        anyhow::bail!(
+            "{} unreadable shards, {} actions twice",
+            v.unreadable.len(),
+            v.duplicated_actions
+        );
+    }
+    Ok(())
+}
+
 fn gc(a: &GcArgs) -> anyhow::Result<()> {
     let committed: BTreeSet<String> = committed_list(a.coordinator, a.token.clone())?
         .into_iter()
@@ -271,6 +362,7 @@ fn gc(a: &GcArgs) -> anyhow::Result<()> {
     if a.json {
         let v = serde_json::json!({
             "store": a.store,
+            "committed_listed": committed.len(),
             "committed_in_place": kept,
             "orphans": orphans,
             "objects": rows,

@@ -113,15 +113,7 @@ fn wait_for(
         let client = actaim_worker::client::connect(url, token.as_deref())?;
         let mut said = false;
         loop {
-            let status =
-                actaim_worker::client::with_retry("status", Duration::from_secs(3600), || {
-                    let mut c = client.clone();
-                    async move {
-                        c.campaign_status(pb::CampaignStatusRequest {})
-                            .await
-                            .map(tonic::Response::into_inner)
-                    }
-                })
+            let status = super::cluster::campaign_status(&client, Duration::from_secs(3600))
                 .await
                 .with_context(|| format!("asking {url} for the campaign's status"))?;
             if ready(&status) {

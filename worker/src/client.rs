@@ -74,6 +74,7 @@ where
             Ok(v) => return Ok(v),
             Err(s) if transient(&s) && start.elapsed() < patience => {
                 tracing::warn!(what, code = ?s.code(), "coordinator away ({}); retrying in {:?}", s.message(), delay);
+                crate::metrics::metrics().rpc_retried();
                 tokio::time::sleep(delay).await;
                 delay = (delay * 2).min(Duration::from_secs(5));
             }

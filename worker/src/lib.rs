@@ -18,6 +18,7 @@
 pub mod client;
 pub mod error;
 pub mod executor;
+pub mod metrics;
 pub mod run;
 pub mod settings;
 pub mod storage;

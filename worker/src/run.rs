@@ -228,6 +228,7 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
             worker_id.clone(),
             w,
         )));
+        crate::metrics::metrics().batch_took(t0.elapsed());
         summary.batch_s += t0.elapsed().as_secs_f64();
     }
     settle(&mut summary, in_flight.take()).await?;
@@ -297,12 +298,14 @@ async fn settle(
         .map_err(|e| Error::Protocol(format!("the upload task ended: {e}")))?;
     match outcome {
         Ok((counted, shards)) => {
+            crate::metrics::metrics().batch_counted(counted, shards);
             summary.counted += counted;
             summary.shards += shards;
             Ok(())
         }
         Err(Error::Rpc(s)) if dropped(&s) => {
             tracing::warn!("batch dropped: {}", s.message());
+            crate::metrics::metrics().batch_dropped();
             summary.dropped_batches += 1;
             Ok(())
         }
@@ -436,8 +439,12 @@ async fn finalize(
     let files: Vec<PathBuf> = shards.iter().map(|s| s.path.clone()).collect();
     let mut uploaded = Vec::with_capacity(shards.len());
     for s in &shards {
+        let t0 = std::time::Instant::now();
         match storage::upload(&store, &s.path, &s.file_name, options.patience).await {
-            Ok(u) => uploaded.push(u),
+            Ok(u) => {
+                crate::metrics::metrics().upload_took(t0.elapsed(), s.bytes);
+                uploaded.push(u);
+            }
             Err(e) => {
                 // Given up: the lease expires and its actions are redone.
                 keepalive.abort();

@@ -60,6 +60,7 @@ where
             Ok(v) => return Ok(v),
             Err(e) if start.elapsed() < patience => {
                 tracing::warn!(what, "shard store failed ({e}); retrying in {delay:?}");
+                crate::metrics::metrics().store_retried();
                 tokio::time::sleep(delay).await;
                 delay = (delay * 2).min(Duration::from_secs(5));
             }

@@ -1,0 +1,17 @@
+# deploy/test-cluster's overrides of compose.yaml: its campaign, a quick
+# trainer, and no published port (the test reaches Prometheus over the
+# cluster's network).
+version: "3.8"
+services:
+  coordinator:
+    volumes:
+      - ./campaign-test.toml:/etc/actaim/campaign.toml:ro
+  trainer:
+    command:
+      - train
+      - campaign
+      - --coordinator=http://coordinator:50051
+      - --out=/runs
+      - --token-file=/secrets/token
+      - --epochs=1
+      - --poll-s=1

@@ -1,0 +1,15 @@
+# Scrapes the coordinator and every worker: compose's DNS answers a
+# service name with the address of each of its containers.
+global:
+  scrape_interval: 5s
+scrape_configs:
+  - job_name: coordinator
+    dns_sd_configs:
+      - names: [coordinator]
+        type: A
+        port: 9464
+  - job_name: worker
+    dns_sd_configs:
+      - names: [worker]
+        type: A
+        port: 9465
