@@ -39,6 +39,8 @@ services:
   s3:
     image: actaim-s3:latest
     pull_policy: never
+    environment:
+      S3_BUCKETS: actaim
     command:
       - server
       - -dir=/data
@@ -94,7 +96,9 @@ services:
         condition: service_healthy
       s3:
         condition: service_started
-    restart: unless-stopped
+    # A worker exits 0 when the campaign is done; it is restarted only
+    # after a failure (e.g. the store not up yet).
+    restart: on-failure
 
   trainer:
     <<: *actaim

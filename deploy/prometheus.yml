@@ -8,8 +8,10 @@ scrape_configs:
       - names: [coordinator]
         type: A
         port: 9464
+        refresh_interval: 5s
   - job_name: worker
     dns_sd_configs:
       - names: [worker]
         type: A
         port: 9465
+        refresh_interval: 5s

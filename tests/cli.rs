@@ -353,3 +353,45 @@ fn the_main_job_refuses_a_campaign_without_bootstrap_and_bad_eval_settings() {
     let e = fails(&["eval", "--run", out.to_str().unwrap(), "--proposals", "0"]);
     assert!(e.contains("proposals"), "{e}");
 }
+
+#[test]
+fn cluster_init_makes_a_private_token_once_and_keeps_it() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let secrets = dir.path().join("secrets");
+    let s = secrets.to_str().unwrap();
+    assert!(ok(&["cluster", "init", "--secrets", s]).contains("wrote a new token"));
+    let token = std::fs::read_to_string(secrets.join("token")).unwrap();
+    assert_eq!(token.len(), 64, "{token}");
+    assert!(token.chars().all(|c| c.is_ascii_hexdigit()));
+    let mode = std::fs::metadata(secrets.join("token"))
+        .unwrap()
+        .permissions()
+        .mode();
+    assert_eq!(mode & 0o777, 0o400);
+    // A restarted cluster keeps its token: workers holding it stay valid.
+    assert!(ok(&["cluster", "init", "--secrets", s]).contains("kept"));
+    assert_eq!(
+        std::fs::read_to_string(secrets.join("token")).unwrap(),
+        token
+    );
+}
+
+#[test]
+fn cluster_health_names_a_coordinator_that_is_not_there() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("http://127.0.0.1:{port}");
+    let e = fails(&[
+        "cluster",
+        "health",
+        "--coordinator",
+        &url,
+        "--timeout-s",
+        "1",
+    ]);
+    assert!(e.contains(&url), "{e}");
+}

@@ -33,7 +33,11 @@ pub fn render(s: &Status) -> String {
         "Actions handed out again after their lease expired.",
         s.lease_reissues as f64,
     )
-    .gauge("actaim_workers", "Registered workers.", f64::from(s.workers))
+    .gauge(
+        "actaim_workers",
+        "Registered workers.",
+        f64::from(s.workers),
+    )
     .gauge(
         "actaim_active_leases",
         "Leases out now.",

@@ -72,17 +72,15 @@ pub(super) async fn campaign_status(
     client: &actaim_worker::client::Client,
     patience: Duration,
 ) -> anyhow::Result<pb::CampaignStatusResponse> {
-    Ok(
-        actaim_worker::client::with_retry("status", patience, || {
-            let mut c = client.clone();
-            async move {
-                c.campaign_status(pb::CampaignStatusRequest {})
-                    .await
-                    .map(tonic::Response::into_inner)
-            }
-        })
-        .await?,
-    )
+    Ok(actaim_worker::client::with_retry("status", patience, || {
+        let mut c = client.clone();
+        async move {
+            c.campaign_status(pb::CampaignStatusRequest {})
+                .await
+                .map(tonic::Response::into_inner)
+        }
+    })
+    .await?)
 }
 
 fn status(a: &StatusArgs) -> anyhow::Result<()> {

@@ -238,7 +238,12 @@ struct Verified {
     duplicated_actions: usize,
 }
 
-fn verify(coordinator: &str, json: bool, s3: &S3Options, token: Option<String>) -> anyhow::Result<()> {
+fn verify(
+    coordinator: &str,
+    json: bool,
+    s3: &S3Options,
+    token: Option<String>,
+) -> anyhow::Result<()> {
     let entries = committed_list(coordinator, token)?;
     let set = actaim_store::ShardSet::from_entries(
         entries,

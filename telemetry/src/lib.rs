@@ -111,7 +111,10 @@ mod tests {
         e.counter("a_total", "As.", 3.0)
             .gauge_by("b", "Bs.", "task", [("x\"y", 0.5)]);
         let t = e.finish();
-        assert!(t.contains("# HELP a_total As.\n# TYPE a_total counter\na_total 3\n"), "{t}");
+        assert!(
+            t.contains("# HELP a_total As.\n# TYPE a_total counter\na_total 3\n"),
+            "{t}"
+        );
         assert!(t.contains("b{task=\"x\\\"y\"} 0.5"), "{t}");
     }
 
@@ -119,7 +122,11 @@ mod tests {
     async fn the_endpoint_answers_metrics_and_404s_the_rest() {
         let listener = TcpListener::bind("127.0.0.1:0").await.unwrap();
         let addr = listener.local_addr().unwrap();
-        tokio::spawn(serve(listener, || "x 1\n".to_string(), std::future::pending()));
+        tokio::spawn(serve(
+            listener,
+            || "x 1\n".to_string(),
+            std::future::pending(),
+        ));
         let get = |path: &'static str| async move {
             let mut s = tokio::net::TcpStream::connect(addr).await.unwrap();
             s.write_all(format!("GET {path} HTTP/1.1\r\n\r\n").as_bytes())
@@ -130,7 +137,10 @@ mod tests {
             r
         };
         let ok = get("/metrics").await;
-        assert!(ok.starts_with("HTTP/1.1 200") && ok.ends_with("x 1\n"), "{ok}");
+        assert!(
+            ok.starts_with("HTTP/1.1 200") && ok.ends_with("x 1\n"),
+            "{ok}"
+        );
         assert!(get("/other").await.starts_with("HTTP/1.1 404"));
     }
 }

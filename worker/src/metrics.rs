@@ -98,7 +98,11 @@ impl Metrics {
         .gauge(
             "actaim_worker_interactions_per_second",
             "Counted interactions per second since the worker started.",
-            if up > 0.0 { get(&self.interactions) / up } else { 0.0 },
+            if up > 0.0 {
+                get(&self.interactions) / up
+            } else {
+                0.0
+            },
         )
         .counter(
             "actaim_worker_shards_total",
@@ -145,7 +149,10 @@ impl Metrics {
 }
 
 /// Serves this worker's metrics on `listener` until `shutdown` resolves.
-pub async fn serve(listener: tokio::net::TcpListener, shutdown: impl std::future::Future<Output = ()>) {
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    shutdown: impl std::future::Future<Output = ()>,
+) {
     let m = metrics();
     actaim_telemetry::serve(listener, move || m.render(), shutdown).await;
 }
