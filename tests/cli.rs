@@ -395,3 +395,14 @@ fn cluster_health_names_a_coordinator_that_is_not_there() {
     ]);
     assert!(e.contains(&url), "{e}");
 }
+
+#[test]
+fn cluster_drain_stops_a_process_and_waits_for_it() {
+    let mut child = Command::new("sleep").arg("60").spawn().unwrap();
+    let pid = child.id().to_string();
+    // Reaped as soon as it ends, as a container runtime would.
+    let reaper = std::thread::spawn(move || child.wait().unwrap());
+    let out = ok(&["cluster", "drain", "--pid", &pid, "--timeout-s", "10"]);
+    assert!(out.contains("stopped"), "{out}");
+    assert!(!reaper.join().unwrap().success(), "SIGTERM ended it");
+}

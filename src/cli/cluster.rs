@@ -20,6 +20,21 @@ pub enum ClusterCommand {
     Health(HealthArgs),
     /// The campaign's phase and counts.
     Status(StatusArgs),
+    /// Asks a worker process to finish its batch in hand and stop (SIGTERM),
+    /// and waits until it has: a Kubernetes preStop hook, run in the
+    /// worker's container (whose process 1 is the worker).
+    Drain(DrainArgs),
+}
+
+/// `actaim cluster drain`.
+#[derive(Args, Debug)]
+pub struct DrainArgs {
+    /// The worker's process id.
+    #[arg(long, default_value_t = 1)]
+    pid: i32,
+    /// Seconds to wait for it to stop.
+    #[arg(long, default_value_t = 170.0)]
+    timeout_s: f64,
 }
 
 /// `actaim cluster status`.
@@ -63,7 +78,25 @@ pub fn run(c: ClusterCommand) -> anyhow::Result<()> {
         ClusterCommand::Init(a) => init(&a),
         ClusterCommand::Health(a) => health(&a),
         ClusterCommand::Status(a) => status(&a),
+        ClusterCommand::Drain(a) => drain(&a),
     }
+}
+
+fn drain(a: &DrainArgs) -> anyhow::Result<()> {
+    use nix::sys::signal::{Signal, kill};
+    use nix::unistd::Pid;
+    let pid = Pid::from_raw(a.pid);
+    kill(pid, Signal::SIGTERM).with_context(|| format!("signalling process {}", a.pid))?;
+    let deadline = std::time::Instant::now() + Duration::from_secs_f64(a.timeout_s.max(0.0));
+    // Signal 0 only asks whether the process is still there.
+    while kill(pid, None).is_ok() {
+        if std::time::Instant::now() > deadline {
+            bail!("process {} still runs after {} s", a.pid, a.timeout_s);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    println!("process {} finished its batch and stopped", a.pid);
+    Ok(())
 }
 
 /// The campaign's status, asked until the coordinator answers (for at most
