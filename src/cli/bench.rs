@@ -25,6 +25,23 @@ pub enum BenchCommand {
         #[arg(long)]
         shards: Option<std::path::PathBuf>,
     },
+    /// How far one coordinator goes: N simulated workers against a
+    /// coordinator process; grants/s, grant latency, CPU per 1,000 grants.
+    Scale {
+        /// Simulated worker counts, one load each.
+        #[arg(long, value_delimiter = ',', default_value = "16,64,256,1000")]
+        workers: Vec<usize>,
+        /// Seconds each load is measured (after a 5 s warm-up).
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Interactions per second one worker core labels (sets the time a
+        /// simulated worker spends on a batch; `bench collect` measures it).
+        #[arg(long, default_value_t = 266.0)]
+        per_core_rate: f64,
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Episodes, depth images and TSDF fusion per second on one core.
     Sim {
         /// One JSON object instead of the table.
@@ -86,6 +103,45 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             println!("libtorch threads: {}", r.threads);
             Ok(())
         }
+        BenchCommand::Scale {
+            workers,
+            seconds,
+            per_core_rate,
+            json,
+        } => {
+            let rows = super::bench_scale::run(&workers, seconds, per_core_rate)?;
+            if json {
+                println!("{}", serde_json::to_string(&rows)?);
+                return Ok(());
+            }
+            let mut t = Table::new();
+            t.load_preset(UTF8_FULL_CONDENSED);
+            t.set_header([
+                "workers",
+                "grants / s",
+                "actions / s",
+                "grant p50 / p99 (ms)",
+                "retry replies",
+                "coordinator CPU s / 1,000 grants",
+                "coordinator cores",
+            ]);
+            for r in &rows {
+                t.add_row([
+                    r.workers.to_string(),
+                    format!("{:.0}", r.grants_per_s),
+                    format!("{:.0}", r.actions_per_s),
+                    format!("{:.2} / {:.2}", r.grant_p50_ms, r.grant_p99_ms),
+                    r.retries.to_string(),
+                    format!("{:.3}", r.cpu_s_per_1000_grants),
+                    format!("{:.2}", r.coordinator_cores),
+                ]);
+            }
+            println!("{t}");
+            println!(
+                "simulated batches of 16 at {per_core_rate} interactions/s per worker core, {seconds} s per load"
+            );
+            Ok(())
+        }
         BenchCommand::Collect { json } => {
             let r = super::bench_collect::run()?;
             if json {
@@ -123,6 +179,11 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                     100.0 * r.s3_vs_folder
                 ),
                 ">= 90 %".into(),
+            ]);
+            t.add_row([
+                "bytes / s to the store, one worker core (MB / s)".to_string(),
+                format!("{:.2}", r.s3_bytes_per_s_per_core / 1e6),
+                "-".into(),
             ]);
             t.add_row([
                 "trainer loader from S3 via the coordinator's list (samples / s)".to_string(),

@@ -35,6 +35,9 @@ pub struct CollectBench {
     pub s3_interactions_per_s_per_core: f64,
     /// S3 rate over the folder rate.
     pub s3_vs_folder: f64,
+    /// Bytes written to the store per second by one worker core (the S3
+    /// run's committed shards over its time).
+    pub s3_bytes_per_s_per_core: f64,
     /// The trainer's loader over the S3 campaign, read via the
     /// coordinator's list (fetch, checksum, decode, shuffle, batch).
     pub s3_loader_samples_per_s: f64,
@@ -61,7 +64,7 @@ fn bench_campaign(tasks: usize) -> anyhow::Result<CampaignConfig> {
     Ok(c)
 }
 
-fn random_encoder_bytes() -> anyhow::Result<Vec<u8>> {
+pub(super) fn random_encoder_bytes() -> anyhow::Result<Vec<u8>> {
     let d = actaim_encoder::EncoderDescription::default_for(128, 128)?;
     Ok(actaim_encoder::DepthEncoder::random(d, 0)?.to_bytes()?)
 }
@@ -293,7 +296,7 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
+pub(super) fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
@@ -315,7 +318,7 @@ pub fn run() -> anyhow::Result<CollectBench> {
         .map_err(|e| anyhow::anyhow!("starting SeaweedFS: {e}"))?;
     s3.create_bucket("bench")
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (mut folder_rates, mut s3_rates) = (Vec::new(), Vec::new());
+    let (mut folder_rates, mut s3_rates, mut s3_byte_rates) = (Vec::new(), Vec::new(), Vec::new());
     let mut committed = Vec::new();
     let mut n1 = 0;
     for round in 0..STORE_ROUNDS {
@@ -329,6 +332,7 @@ pub fn run() -> anyhow::Result<CollectBench> {
         };
         let (n, s, c) = end_to_end(&rt, &dir.path().join(format!("s3-{round}")), 1, &s3_store)?;
         s3_rates.push(n as f64 / s);
+        s3_byte_rates.push(c.iter().filter_map(|e| e.bytes).sum::<u64>() as f64 / s);
         committed = c;
     }
     let rate1 = median(&mut folder_rates);
@@ -360,6 +364,7 @@ pub fn run() -> anyhow::Result<CollectBench> {
         interactions_per_run: n1,
         s3_interactions_per_s_per_core: rate_s3,
         s3_vs_folder: rate_s3 / rate1,
+        s3_bytes_per_s_per_core: median(&mut s3_byte_rates),
         s3_loader_samples_per_s: loader,
         training_step_samples_per_s: step,
         s3_loader_headroom: loader / step,

@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_collect;
+mod bench_scale;
 mod cluster;
 mod collect;
 #[cfg(feature = "torch")]

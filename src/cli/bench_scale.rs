@@ -1,0 +1,309 @@
+//! `actaim bench scale`: how far one coordinator goes. A coordinator
+//! process (the real binary, on loopback) serves N simulated workers that
+//! run the worker's protocol without simulating: lease, wait the time one
+//! worker core takes on the batch, report, commit. Per N: lease grants per
+//! second, the latency of grants alone (retry replies, "no work now",
+//! counted apart), and the coordinator's CPU per 1,000 grants (from
+//! /proc/PID/stat, the coordinator process only).
+
+use std::io::BufRead;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use actaim_proto::v1 as pb;
+use actaim_proto::v1::coordinator_client::CoordinatorClient;
+use anyhow::{Context, bail};
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+/// One coordinator load.
+#[derive(Debug, Serialize)]
+pub struct ScaleRow {
+    /// Simulated workers.
+    pub workers: usize,
+    /// Leases granted in the window.
+    pub grants: u64,
+    /// Replies "no work now, retry" in the window.
+    pub retries: u64,
+    /// Grants per second.
+    pub grants_per_s: f64,
+    /// Actions handed out per second (grants x batch).
+    pub actions_per_s: f64,
+    /// Grant latency median, ms.
+    pub grant_p50_ms: f64,
+    /// Grant latency p99, ms.
+    pub grant_p99_ms: f64,
+    /// Coordinator CPU seconds per 1,000 grants (their reports and commits
+    /// included).
+    pub cpu_s_per_1000_grants: f64,
+    /// Coordinator CPU use over the window, in cores.
+    pub coordinator_cores: f64,
+}
+
+/// The campaign: the default's tasks in all five views, rounds as large as
+/// the public code's (8 x 200), so that work never runs out in a window.
+const CAMPAIGN: &str = r#"
+name = "bench-scale"
+seed = 0
+rounds = 8
+bootstrap_actions_per_task = 0
+lease_timeout_s = 30.0
+max_batch = 16
+[sampler]
+actions_per_round = 200
+eps = 0.2
+"#;
+
+/// Batch size the simulated workers ask for.
+const BATCH: u32 = 16;
+
+/// A coordinator process on a free loopback port.
+struct Coordinator {
+    child: Child,
+    url: String,
+}
+
+impl Coordinator {
+    fn start(dir: &Path) -> anyhow::Result<Self> {
+        let campaign = dir.join("campaign.toml");
+        std::fs::write(&campaign, CAMPAIGN)?;
+        // Labels are not computed here; any encoder lets leases start.
+        let encoder = dir.join("encoder.safetensors");
+        std::fs::write(&encoder, super::bench_collect::random_encoder_bytes()?)?;
+        let mut child = Command::new(std::env::current_exe()?)
+            .arg("coordinator")
+            .arg("--campaign")
+            .arg(&campaign)
+            .args(["--listen", "127.0.0.1:0", "--metrics", "127.0.0.1:0"])
+            .arg("--data")
+            .arg(dir.join("state"))
+            .arg("--encoder")
+            .arg(&encoder)
+            .arg("--insecure-no-auth")
+            .env("RUST_LOG", "error")
+            .stdout(Stdio::piped())
+            .spawn()
+            .context("starting a coordinator")?;
+        let stdout = child.stdout.take().context("coordinator stdout")?;
+        let mut line = String::new();
+        std::io::BufReader::new(stdout).read_line(&mut line)?;
+        let Some(addr) = line.trim().strip_prefix("listening on ") else {
+            let _ = child.kill();
+            bail!("the coordinator said {line:?}");
+        };
+        Ok(Self {
+            url: format!("http://{addr}"),
+            child,
+        })
+    }
+
+    /// CPU seconds (user + system) used so far.
+    fn cpu_s(&self) -> anyhow::Result<f64> {
+        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id()))?;
+        // Fields after the command name (which is in parentheses).
+        let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let ticks = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+        // utime and stime are fields 14 and 15 of stat, 12 and 13 here; in
+        // USER_HZ, which Linux fixes at 100 for user space.
+        Ok((ticks(11) + ticks(12)) / 100.0)
+    }
+}
+
+impl Drop for Coordinator {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// What one simulated worker saw in the window.
+#[derive(Default)]
+struct Seen {
+    grant_ms: Vec<f64>,
+    retries: u64,
+}
+
+/// Runs `workers` simulated workers for `window` after a warm-up, each
+/// spending `16 / per_core_rate` s (+-30 %) on a batch.
+fn one_load(
+    rt: &tokio::runtime::Runtime,
+    dir: &Path,
+    workers: usize,
+    window: Duration,
+    per_core_rate: f64,
+) -> anyhow::Result<ScaleRow> {
+    let coordinator = Coordinator::start(dir)?;
+    let url = coordinator.url.clone();
+    // The first lease of each of the 810 tasks asks for its observation:
+    // the warm-up gets them out of the window.
+    let warm_up = Duration::from_secs(5);
+    let t_start = Instant::now() + warm_up;
+    let t_end = t_start + window;
+    let handles = rt.block_on(async {
+        let mut handles = Vec::new();
+        for w in 0..workers {
+            let url = url.clone();
+            handles.push(tokio::spawn(simulated_worker(
+                url,
+                w,
+                t_start,
+                t_end,
+                per_core_rate,
+            )));
+        }
+        handles
+    });
+    // The window's CPU: read when it opens and when it closes.
+    std::thread::sleep(t_start.saturating_duration_since(Instant::now()));
+    let cpu0 = coordinator.cpu_s()?;
+    std::thread::sleep(t_end.saturating_duration_since(Instant::now()));
+    let cpu1 = coordinator.cpu_s()?;
+    let mut seen = Seen::default();
+    rt.block_on(async {
+        for h in handles {
+            let s = h.await??;
+            seen.grant_ms.extend(s.grant_ms);
+            seen.retries += s.retries;
+        }
+        anyhow::Ok(())
+    })?;
+    seen.grant_ms.sort_by(f64::total_cmp);
+    let grants = seen.grant_ms.len() as u64;
+    let secs = window.as_secs_f64();
+    let cpu = cpu1 - cpu0;
+    Ok(ScaleRow {
+        workers,
+        grants,
+        retries: seen.retries,
+        grants_per_s: grants as f64 / secs,
+        actions_per_s: grants as f64 * f64::from(BATCH) / secs,
+        grant_p50_ms: super::bench_collect::percentile(&seen.grant_ms, 0.5),
+        grant_p99_ms: super::bench_collect::percentile(&seen.grant_ms, 0.99),
+        cpu_s_per_1000_grants: if grants > 0 {
+            cpu / grants as f64 * 1000.0
+        } else {
+            f64::NAN
+        },
+        coordinator_cores: cpu / secs,
+    })
+}
+
+async fn simulated_worker(
+    url: String,
+    w: usize,
+    t_start: Instant,
+    t_end: Instant,
+    per_core_rate: f64,
+) -> anyhow::Result<Seen> {
+    let channel = tonic::transport::Endpoint::from_shared(url)?
+        .tcp_nodelay(true)
+        .connect()
+        .await?;
+    let mut c = CoordinatorClient::new(channel);
+    let id = c
+        .register_worker(pb::RegisterWorkerRequest {
+            name: format!("sim-{w}"),
+            threads: 1,
+        })
+        .await?
+        .into_inner()
+        .worker_id;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(w as u64);
+    let batch_s = f64::from(BATCH) / per_core_rate;
+    // Workers come up spread over one batch time, as real ones drift apart.
+    tokio::time::sleep(Duration::from_secs_f64(rng.random_range(0.0..batch_s))).await;
+    let mut seen = Seen::default();
+    let mut i = 0u64;
+    while Instant::now() < t_end {
+        let t0 = Instant::now();
+        let r = c
+            .lease_batch(pb::LeaseBatchRequest {
+                worker_id: id.clone(),
+                max_actions: BATCH,
+            })
+            .await?
+            .into_inner();
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let in_window = t0 >= t_start && t0 < t_end;
+        let l = match r.outcome {
+            Some(pb::lease_batch_response::Outcome::Lease(l)) => l,
+            Some(pb::lease_batch_response::Outcome::RetryAfterMs(wait)) => {
+                seen.retries += u64::from(in_window);
+                tokio::time::sleep(Duration::from_millis(u64::from(wait.clamp(10, 1000)))).await;
+                continue;
+            }
+            _ => break,
+        };
+        if in_window {
+            seen.grant_ms.push(ms);
+        }
+        if l.needs_observation {
+            let points: Vec<f32> = (0..300)
+                .flat_map(|k| [0.3, k as f32 * 0.002, 0.5])
+                .collect();
+            c.report_observation(pb::ReportObservationRequest {
+                worker_id: id.clone(),
+                lease_id: l.lease_id,
+                points,
+                eye: vec![2.0, 0.0, 1.0],
+            })
+            .await?;
+            continue;
+        }
+        let busy = l.actions.len() as f64 / per_core_rate * rng.random_range(0.7..1.3);
+        tokio::time::sleep(Duration::from_secs_f64(busy)).await;
+        i += 1;
+        let shard = format!("{id}-{i}.mcap");
+        let results: Vec<pb::ActionResult> = l
+            .actions
+            .iter()
+            .enumerate()
+            .map(|(k, a)| pb::ActionResult {
+                action_id: a.action_id,
+                label: k % 3 == 0,
+                embedding_change: 0.01,
+                labeled: true,
+                shard: shard.clone(),
+                index_in_shard: k as u64,
+            })
+            .collect();
+        let n = results.len() as u64;
+        c.report_batch(pb::ReportBatchRequest {
+            worker_id: id.clone(),
+            lease_id: l.lease_id,
+            results,
+        })
+        .await?;
+        c.commit_shard(pb::CommitShardRequest {
+            worker_id: id.clone(),
+            location: format!("s3://bench/{shard}"),
+            shard,
+            bytes: 1,
+            interactions: n,
+            sha256: "0".repeat(64),
+        })
+        .await?;
+    }
+    Ok(seen)
+}
+
+/// Every load in `workers`, each with a fresh coordinator.
+pub fn run(workers: &[usize], window_s: f64, per_core_rate: f64) -> anyhow::Result<Vec<ScaleRow>> {
+    let rt = super::collect::runtime()?;
+    let dir = tempfile::tempdir()?;
+    let mut rows = Vec::new();
+    for &n in workers {
+        let d = dir.path().join(format!("n{n}"));
+        std::fs::create_dir_all(&d)?;
+        let row = one_load(&rt, &d, n, Duration::from_secs_f64(window_s), per_core_rate)?;
+        tracing::info!(
+            workers = n,
+            grants_per_s = row.grants_per_s,
+            "load measured"
+        );
+        rows.push(row);
+    }
+    Ok(rows)
+}
