@@ -10,7 +10,8 @@ services:
     command:
       - train
       - campaign
-      - --coordinator=http://coordinator:50051
+      - --coordinator=https://coordinator:50051
+      - --tls-ca=/secrets/ca.crt
       - --out=/runs
       - --token-file=/secrets/token
       - --epochs=1

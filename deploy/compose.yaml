@@ -8,7 +8,9 @@
 # trains the depth autoencoder on the bootstrap shards, publishes it, and
 # once the campaign is done trains ActAIM from the coordinator's shard
 # list; Prometheus scrapes the coordinator and every worker. `init` makes
-# the cluster's token once, into the `secrets` volume. No image is pulled:
+# the cluster's secrets once, into the `secrets` volume: the token, a CA and
+# the coordinator's certificate. gRPC runs over TLS with the token on every
+# call; metrics stay plain HTTP (they carry no secret). No image is pulled:
 # deploy/build-images builds them all from the package registries.
 version: "3.8"
 
@@ -68,6 +70,8 @@ services:
       - --metrics=0.0.0.0:9464
       - --data=/state
       - --token-file=/secrets/token
+      - --tls-cert=/secrets/tls.crt
+      - --tls-key=/secrets/tls.key
     volumes:
       - secrets:/secrets:ro
       - state:/state
@@ -76,7 +80,7 @@ services:
       init:
         condition: service_completed_successfully
     healthcheck:
-      test: ["CMD", "/usr/local/bin/actaim", "cluster", "health", "--coordinator", "http://127.0.0.1:50051"]
+      test: ["CMD", "/usr/local/bin/actaim", "cluster", "health", "--coordinator", "https://127.0.0.1:50051", "--tls-ca", "/secrets/ca.crt"]
       interval: 2s
       timeout: 5s
       retries: 30
@@ -86,7 +90,8 @@ services:
     <<: *actaim
     command:
       - worker
-      - --coordinator=http://coordinator:50051
+      - --coordinator=https://coordinator:50051
+      - --tls-ca=/secrets/ca.crt
       - --store=s3://actaim/shards
       - --threads=1
       - --metrics=0.0.0.0:9465
@@ -106,7 +111,8 @@ services:
     command:
       - train
       - campaign
-      - --coordinator=http://coordinator:50051
+      - --coordinator=https://coordinator:50051
+      - --tls-ca=/secrets/ca.crt
       - --out=/runs
       - --token-file=/secrets/token
     volumes:

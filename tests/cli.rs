@@ -2,32 +2,12 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn actaim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_actaim"))
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = actaim(args);
-    assert!(
-        out.status.success(),
-        "actaim {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = actaim(args);
-    assert!(!out.status.success(), "actaim {args:?} should fail");
-    String::from_utf8(out.stderr).unwrap()
-}
+use common::{fails, ok};
 
 #[test]
 fn objects_list_json_has_every_object_with_its_split() {

@@ -29,4 +29,4 @@ pub mod store;
 pub use campaign::{Campaign, LeaseOutcome, Registered, ReportedResult, Status};
 pub use config::{CampaignConfig, TaskKey};
 pub use error::{Error, Result};
-pub use service::{Shared, serve};
+pub use service::{Shared, serve, serve_tls};

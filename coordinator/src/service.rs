@@ -372,13 +372,26 @@ fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
 }
 
-/// Serves the campaign on `listener` until `shutdown` resolves: the
-/// Coordinator service behind the token check, gRPC health (`actaim.v1.
-/// Coordinator` SERVING) and server reflection.
+/// Serves the campaign in plaintext on `listener` until `shutdown`
+/// resolves (loopback and tests); see [`serve_tls`].
 pub async fn serve(
     listener: TcpListener,
     shared: Shared,
     token: Option<String>,
+    shutdown: impl Future<Output = ()> + Send,
+) -> Result<(), tonic::transport::Error> {
+    serve_tls(listener, shared, token, None, shutdown).await
+}
+
+/// Serves the campaign on `listener` until `shutdown` resolves: the
+/// Coordinator service behind the token check, gRPC health (`actaim.v1.
+/// Coordinator` SERVING) and server reflection, over TLS with `identity`
+/// (the coordinator's certificate chain and key) when given.
+pub async fn serve_tls(
+    listener: TcpListener,
+    shared: Shared,
+    token: Option<String>,
+    identity: Option<tonic::transport::Identity>,
     shutdown: impl Future<Output = ()> + Send,
 ) -> Result<(), tonic::transport::Error> {
     let (health_reporter, health) = tonic_health::server::health_reporter();
@@ -396,9 +409,12 @@ pub async fn serve(
     );
     // TCP_NODELAY: without it every unary call waits ~40 ms (stack-facts).
     let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
-    let mut router = tonic::transport::Server::builder()
-        .add_service(health)
-        .add_service(service);
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(identity) = identity {
+        builder =
+            builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
+    }
+    let mut router = builder.add_service(health).add_service(service);
     if let Some(r) = reflection {
         router = router.add_service(r);
     }

@@ -48,19 +48,25 @@ spec:
             - --metrics=0.0.0.0:9464
             - --data=/state
             - --token-file=/secrets/token
+            - --tls-cert=/secrets/tls.crt
+            - --tls-key=/secrets/tls.key
           ports:
             - name: grpc
               containerPort: 50051
             - name: metrics
               containerPort: 9464
+          # gRPC health over TLS: the kubelet's own grpc probe speaks only
+          # plaintext, so the binary asks, trusting the cluster's CA.
           readinessProbe:
-            grpc:
-              port: 50051
+            exec:
+              command: [/usr/local/bin/actaim, cluster, health, --coordinator, "https://127.0.0.1:50051", --tls-ca, /secrets/ca.crt]
             periodSeconds: 5
+            timeoutSeconds: 5
           livenessProbe:
-            grpc:
-              port: 50051
+            exec:
+              command: [/usr/local/bin/actaim, cluster, health, --coordinator, "https://127.0.0.1:50051", --tls-ca, /secrets/ca.crt]
             periodSeconds: 10
+            timeoutSeconds: 5
             failureThreshold: 6
           resources:
             requests:
@@ -72,17 +78,22 @@ spec:
             - name: campaign
               mountPath: /etc/actaim
               readOnly: true
-            - name: token
+            - name: secrets
               mountPath: /secrets
               readOnly: true
       volumes:
         - name: campaign
           configMap:
             name: campaign
-        - name: token
-          secret:
-            secretName: token
+        # token, ca.crt, tls.crt and tls.key in one folder.
+        - name: secrets
+          projected:
             defaultMode: 0400
+            sources:
+              - secret:
+                  name: token
+              - secret:
+                  name: coordinator-tls
   volumeClaimTemplates:
     - metadata:
         name: state

@@ -20,10 +20,19 @@ configMapGenerator:
     files:
       - campaign.toml
 secretGenerator:
-  # The shared bearer token (make one: `actaim cluster init --secrets DIR`).
+  # What every client holds: the shared bearer token and the cluster's CA
+  # (make both, and the coordinator's certificate below, with
+  # `actaim cluster init --secrets DIR`).
   - name: token
     files:
       - token=secrets/token
+      - ca.crt=secrets/ca.crt
+  # The coordinator's certificate and key: mounted by the coordinator only.
+  - name: coordinator-tls
+    type: kubernetes.io/tls
+    files:
+      - tls.crt=secrets/tls.crt
+      - tls.key=secrets/tls.key
   # The S3 store: AWS_* variables (endpoint, region, keys).
   - name: s3
     envs:

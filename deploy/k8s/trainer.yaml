@@ -33,7 +33,8 @@ spec:
           args:
             - train
             - campaign
-            - --coordinator=http://coordinator:50051
+            - --coordinator=https://coordinator:50051
+            - --tls-ca=/secrets/ca.crt
             - --out=/runs
             - --token-file=/secrets/token
           envFrom:

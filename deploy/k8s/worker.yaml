@@ -29,7 +29,8 @@ spec:
           image: actaim-lite
           args:
             - worker
-            - --coordinator=http://coordinator:50051
+            - --coordinator=https://coordinator:50051
+            - --tls-ca=/secrets/ca.crt
             - --store=s3://actaim/shards
             - --threads=1
             - --metrics=0.0.0.0:9465

@@ -8,11 +8,11 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve};
-use actaim_proto::v1 as pb;
-use actaim_proto::v1::coordinator_client::CoordinatorClient;
 use anyhow::Context;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
+
+use super::sim_worker::{self, Window};
 
 const TOKEN: &str = "bench";
 
@@ -157,7 +157,8 @@ fn end_to_end(
 /// 64 simulated workers run the worker's protocol (lease, report fake
 /// results, commit) without simulating: each spends the time one worker core
 /// would take on its batch (`per_core_rate` interactions/s, measured in the
-/// same run) between lease and report. Returns lease latencies in ms.
+/// same run) between lease and report. Returns the latencies of granted
+/// leases in ms.
 fn lease_latencies(
     rt: &tokio::runtime::Runtime,
     dir: &Path,
@@ -174,92 +175,17 @@ fn lease_latencies(
         tokio::spawn(serve(listener, shared.clone(), None, async {
             let _ = stop_rx.await;
         }));
-        let mut handles = Vec::new();
-        for w in 0..64 {
-            let url = url.clone();
-            handles.push(tokio::spawn(async move {
-                let mut c = CoordinatorClient::connect(url).await?;
-                let id = c
-                    .register_worker(pb::RegisterWorkerRequest {
-                        name: format!("sim-{w}"),
-                        threads: 1,
-                    })
-                    .await?
-                    .into_inner()
-                    .worker_id;
-                // Workers come up over one batch time and their batches vary
-                // (+-30 %), as real ones do; in lockstep all 64 would ask
-                // in the same millisecond, every batch.
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(w);
-                let batch_s = 16.0 / per_core_rate;
-                tokio::time::sleep(Duration::from_secs_f64(rng.random_range(0.0..batch_s))).await;
-                let mut times = Vec::new();
-                for i in 0..40 {
-                    let t0 = Instant::now();
-                    let r = c
-                        .lease_batch(pb::LeaseBatchRequest {
-                            worker_id: id.clone(),
-                            max_actions: 16,
-                        })
-                        .await?
-                        .into_inner();
-                    times.push(t0.elapsed().as_secs_f64() * 1e3);
-                    let Some(pb::lease_batch_response::Outcome::Lease(l)) = r.outcome else {
-                        tokio::time::sleep(Duration::from_millis(5)).await;
-                        continue;
-                    };
-                    if l.needs_observation {
-                        let points: Vec<f32> = (0..300)
-                            .flat_map(|k| [0.3, k as f32 * 0.002, 0.5])
-                            .collect();
-                        c.report_observation(pb::ReportObservationRequest {
-                            worker_id: id.clone(),
-                            lease_id: l.lease_id,
-                            points,
-                            eye: vec![2.0, 0.0, 1.0],
-                        })
-                        .await?;
-                        continue;
-                    }
-                    let busy = l.actions.len() as f64 / per_core_rate * rng.random_range(0.7..1.3);
-                    tokio::time::sleep(Duration::from_secs_f64(busy)).await;
-                    let shard = format!("{id}-{i}.mcap");
-                    let results = l
-                        .actions
-                        .iter()
-                        .enumerate()
-                        .map(|(k, a)| pb::ActionResult {
-                            action_id: a.action_id,
-                            label: k % 3 == 0,
-                            embedding_change: 0.01,
-                            labeled: true,
-                            shard: shard.clone(),
-                            index_in_shard: k as u64,
-                        })
-                        .collect::<Vec<_>>();
-                    let n = results.len() as u64;
-                    c.report_batch(pb::ReportBatchRequest {
-                        worker_id: id.clone(),
-                        lease_id: l.lease_id,
-                        results,
-                    })
-                    .await?;
-                    c.commit_shard(pb::CommitShardRequest {
-                        worker_id: id.clone(),
-                        location: format!("s3://bench/{shard}"),
-                        shard,
-                        bytes: 1,
-                        interactions: n,
-                        sha256: "0".repeat(64),
-                    })
-                    .await?;
-                }
-                anyhow::Ok(times)
-            }));
-        }
+        let window = Window {
+            start: Instant::now(),
+            end: Instant::now() + Duration::from_secs(3600),
+            max_leases: Some(40),
+        };
+        let handles: Vec<_> = (0..64)
+            .map(|w| tokio::spawn(sim_worker::run(url.clone(), w, window, per_core_rate, 16)))
+            .collect();
         let mut all = Vec::new();
         for h in handles {
-            all.extend(h.await??);
+            all.extend(h.await??.grant_ms);
         }
         let _ = stop_tx.send(());
         anyhow::Ok(all)

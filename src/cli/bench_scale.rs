@@ -11,11 +11,10 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use actaim_proto::v1 as pb;
-use actaim_proto::v1::coordinator_client::CoordinatorClient;
 use anyhow::{Context, bail};
-use rand::{Rng, SeedableRng};
 use serde::Serialize;
+
+use super::sim_worker::{self, Window};
 
 /// One coordinator load.
 #[derive(Debug, Serialize)]
@@ -118,13 +117,6 @@ impl Drop for Coordinator {
     }
 }
 
-/// What one simulated worker saw in the window.
-#[derive(Default)]
-struct Seen {
-    grant_ms: Vec<f64>,
-    retries: u64,
-}
-
 /// Runs `workers` simulated workers for `window` after a warm-up, each
 /// spending `16 / per_core_rate` s (+-30 %) on a batch.
 fn one_load(
@@ -145,12 +137,17 @@ fn one_load(
         let mut handles = Vec::new();
         for w in 0..workers {
             let url = url.clone();
-            handles.push(tokio::spawn(simulated_worker(
+            let window = Window {
+                start: t_start,
+                end: t_end,
+                max_leases: None,
+            };
+            handles.push(tokio::spawn(sim_worker::run(
                 url,
                 w,
-                t_start,
-                t_end,
+                window,
                 per_core_rate,
+                BATCH,
             )));
         }
         handles
@@ -160,7 +157,7 @@ fn one_load(
     let cpu0 = coordinator.cpu_s()?;
     std::thread::sleep(t_end.saturating_duration_since(Instant::now()));
     let cpu1 = coordinator.cpu_s()?;
-    let mut seen = Seen::default();
+    let mut seen = sim_worker::Seen::default();
     rt.block_on(async {
         for h in handles {
             let s = h.await??;
@@ -188,105 +185,6 @@ fn one_load(
         },
         coordinator_cores: cpu / secs,
     })
-}
-
-async fn simulated_worker(
-    url: String,
-    w: usize,
-    t_start: Instant,
-    t_end: Instant,
-    per_core_rate: f64,
-) -> anyhow::Result<Seen> {
-    let channel = tonic::transport::Endpoint::from_shared(url)?
-        .tcp_nodelay(true)
-        .connect()
-        .await?;
-    let mut c = CoordinatorClient::new(channel);
-    let id = c
-        .register_worker(pb::RegisterWorkerRequest {
-            name: format!("sim-{w}"),
-            threads: 1,
-        })
-        .await?
-        .into_inner()
-        .worker_id;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(w as u64);
-    let batch_s = f64::from(BATCH) / per_core_rate;
-    // Workers come up spread over one batch time, as real ones drift apart.
-    tokio::time::sleep(Duration::from_secs_f64(rng.random_range(0.0..batch_s))).await;
-    let mut seen = Seen::default();
-    let mut i = 0u64;
-    while Instant::now() < t_end {
-        let t0 = Instant::now();
-        let r = c
-            .lease_batch(pb::LeaseBatchRequest {
-                worker_id: id.clone(),
-                max_actions: BATCH,
-            })
-            .await?
-            .into_inner();
-        let ms = t0.elapsed().as_secs_f64() * 1e3;
-        let in_window = t0 >= t_start && t0 < t_end;
-        let l = match r.outcome {
-            Some(pb::lease_batch_response::Outcome::Lease(l)) => l,
-            Some(pb::lease_batch_response::Outcome::RetryAfterMs(wait)) => {
-                seen.retries += u64::from(in_window);
-                tokio::time::sleep(Duration::from_millis(u64::from(wait.clamp(10, 1000)))).await;
-                continue;
-            }
-            _ => break,
-        };
-        if in_window {
-            seen.grant_ms.push(ms);
-        }
-        if l.needs_observation {
-            let points: Vec<f32> = (0..300)
-                .flat_map(|k| [0.3, k as f32 * 0.002, 0.5])
-                .collect();
-            c.report_observation(pb::ReportObservationRequest {
-                worker_id: id.clone(),
-                lease_id: l.lease_id,
-                points,
-                eye: vec![2.0, 0.0, 1.0],
-            })
-            .await?;
-            continue;
-        }
-        let busy = l.actions.len() as f64 / per_core_rate * rng.random_range(0.7..1.3);
-        tokio::time::sleep(Duration::from_secs_f64(busy)).await;
-        i += 1;
-        let shard = format!("{id}-{i}.mcap");
-        let results: Vec<pb::ActionResult> = l
-            .actions
-            .iter()
-            .enumerate()
-            .map(|(k, a)| pb::ActionResult {
-                action_id: a.action_id,
-                label: k % 3 == 0,
-                embedding_change: 0.01,
-                labeled: true,
-                shard: shard.clone(),
-                index_in_shard: k as u64,
-            })
-            .collect();
-        let n = results.len() as u64;
-        c.report_batch(pb::ReportBatchRequest {
-            worker_id: id.clone(),
-            lease_id: l.lease_id,
-            results,
-        })
-        .await?;
-        c.commit_shard(pb::CommitShardRequest {
-            worker_id: id.clone(),
-            location: format!("s3://bench/{shard}"),
-            shard,
-            bytes: 1,
-            interactions: n,
-            sha256: "0".repeat(64),
-        })
-        .await?;
-    }
-    Ok(seen)
 }
 
 /// Every load in `workers`, each with a fresh coordinator.

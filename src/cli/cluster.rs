@@ -1,6 +1,7 @@
-//! `actaim cluster init|health`: what a cluster's containers need that a
-//! scratch image has no shell for: the shared secrets made once, and a
-//! health probe for the coordinator.
+//! `actaim cluster init|health|status|drain`: what a cluster's containers
+//! need that a scratch image has no shell for: the shared secrets (token,
+//! CA, the coordinator's certificate) made once, a health probe for the
+//! coordinator, its status, and a worker's preStop.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -12,8 +13,10 @@ use clap::{Args, Subcommand};
 /// Cluster helpers.
 #[derive(Subcommand, Debug)]
 pub enum ClusterCommand {
-    /// Makes the cluster's token in a secrets folder, once (an existing
-    /// one is kept, so that a restarted cluster keeps its token).
+    /// Makes the cluster's secrets in a folder, once: the token, a CA
+    /// (ca.crt) and the coordinator's certificate and key (tls.crt,
+    /// tls.key) signed by it. Existing ones are kept, so that a restarted
+    /// cluster keeps them.
     Init(InitArgs),
     /// Exits 0 if the coordinator answers gRPC health SERVING (the
     /// container healthcheck), 1 with the reason otherwise.
@@ -47,7 +50,7 @@ pub struct StatusArgs {
     #[arg(long)]
     json: bool,
     #[command(flatten)]
-    token: super::token::TokenArgs,
+    access: super::access::AccessArgs,
 }
 
 /// `actaim cluster init`.
@@ -59,6 +62,11 @@ pub struct InitArgs {
     /// User id that owns the secrets (the services' user).
     #[arg(long, default_value_t = 65534)]
     owner: u32,
+    /// A name the coordinator is reached under (DNS name or IP address),
+    /// for its certificate; repeat for several (default: compose's and
+    /// deploy/k8s' service names, localhost and 127.0.0.1).
+    #[arg(long = "tls-name", value_name = "NAME")]
+    tls_names: Vec<String>,
 }
 
 /// `actaim cluster health`.
@@ -70,6 +78,9 @@ pub struct HealthArgs {
     /// Seconds to wait for an answer.
     #[arg(long, default_value_t = 3.0)]
     timeout_s: f64,
+    /// The cluster CA's certificate, for an https:// coordinator.
+    #[arg(long)]
+    tls_ca: Option<PathBuf>,
 }
 
 /// Runs a cluster helper.
@@ -117,10 +128,10 @@ pub(super) async fn campaign_status(
 }
 
 fn status(a: &StatusArgs) -> anyhow::Result<()> {
-    let token = a.token.token()?;
+    let access = a.access.access()?;
     let url = a.coordinator.clone();
     let s = super::collect::runtime()?.block_on(async move {
-        let client = actaim_worker::client::connect(&url, token.as_deref())?;
+        let client = actaim_worker::client::connect(&url, &access)?;
         campaign_status(&client, Duration::from_secs(10))
             .await
             .with_context(|| format!("asking {url} for the campaign's status"))
@@ -158,21 +169,48 @@ fn init(a: &InitArgs) -> anyhow::Result<()> {
     let token = a.secrets.join("token");
     if token.exists() {
         println!("{} exists: kept", token.display());
-        return Ok(());
+    } else {
+        let bytes: [u8; 32] = rand::random();
+        let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+        write_secret(&token, &hex, a.owner, 0o400)?;
+        println!("wrote a new token to {}", token.display());
     }
-    let bytes: [u8; 32] = rand::random();
-    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
-    write_secret(&token, &hex, a.owner)?;
-    println!("wrote a new token to {}", token.display());
+    let [ca, crt, key] = ["ca.crt", "tls.crt", "tls.key"].map(|f| a.secrets.join(f));
+    match [&ca, &crt, &key].map(|p| p.exists()) {
+        [true, true, true] => println!("{}, tls.crt and tls.key exist: kept", ca.display()),
+        [false, false, false] => {
+            let names = if a.tls_names.is_empty() {
+                super::certs::DEFAULT_NAMES.map(String::from).to_vec()
+            } else {
+                a.tls_names.clone()
+            };
+            let tls = super::certs::make(&names)?;
+            // The key last: a folder with a key has its certificate too.
+            write_secret(&ca, &tls.ca_crt, a.owner, 0o444)?;
+            write_secret(&crt, &tls.tls_crt, a.owner, 0o444)?;
+            write_secret(&key, &tls.tls_key, a.owner, 0o400)?;
+            println!(
+                "wrote a new CA ({}) and the coordinator's certificate for {}",
+                ca.display(),
+                names.join(", ")
+            );
+        }
+        _ => bail!(
+            "{} holds only some of ca.crt, tls.crt and tls.key: remove them all to make new ones",
+            a.secrets.display()
+        ),
+    }
     Ok(())
 }
 
-/// Writes `text` to `path` readable by `owner` only, atomically.
-fn write_secret(path: &Path, text: &str, owner: u32) -> anyhow::Result<()> {
+/// Writes `text` to `path` with `mode`, owned by `owner`, atomically.
+fn write_secret(path: &Path, text: &str, owner: u32, mode: u32) -> anyhow::Result<()> {
     use std::os::unix::fs::PermissionsExt;
     let tmp = path.with_extension("part");
+    // A read-only leftover of an interrupted run would refuse the write.
+    let _ = std::fs::remove_file(&tmp);
     std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o400))?;
+    std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(mode))?;
     // Not root (a local run): the file is already ours.
     if let Err(e) = std::os::unix::fs::chown(&tmp, Some(owner), Some(owner))
         && e.kind() != std::io::ErrorKind::PermissionDenied
@@ -187,9 +225,12 @@ fn health(a: &HealthArgs) -> anyhow::Result<()> {
     use tonic_health::pb::health_check_response::ServingStatus;
     let url = a.coordinator.clone();
     let timeout = Duration::from_secs_f64(a.timeout_s.max(0.1));
+    let ca = match &a.tls_ca {
+        Some(p) => Some(std::fs::read(p).with_context(|| format!("reading {}", p.display()))?),
+        None => None,
+    };
     let status = super::collect::runtime()?.block_on(async move {
-        let channel = tonic::transport::Endpoint::from_shared(url.clone())
-            .with_context(|| format!("coordinator URL {url}"))?
+        let channel = actaim_worker::client::endpoint(&url, ca.as_deref())?
             .connect_timeout(timeout)
             .timeout(timeout)
             .connect()

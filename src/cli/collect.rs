@@ -7,15 +7,15 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve};
+use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve, serve_tls};
 use actaim_worker::{WorkerOptions, run as run_worker};
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::RngCore;
 
+use super::access::{AccessArgs, ServerTlsArgs, TokenArgs};
 use super::store::S3Args;
-use super::token::TokenArgs;
 
 #[derive(Args, Debug)]
 pub struct CoordinatorArgs {
@@ -36,6 +36,8 @@ pub struct CoordinatorArgs {
     metrics: String,
     #[command(flatten)]
     token: TokenArgs,
+    #[command(flatten)]
+    tls: ServerTlsArgs,
 }
 
 #[derive(Args, Debug)]
@@ -69,7 +71,7 @@ pub struct WorkerArgs {
     #[arg(long)]
     metrics: Option<String>,
     #[command(flatten)]
-    token: TokenArgs,
+    access: AccessArgs,
 }
 
 /// This machine's host name (what a container or pod is called).
@@ -138,6 +140,7 @@ fn publish_initial(shared: &Shared, encoder: Option<&PathBuf>) -> anyhow::Result
 pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
     let config = load_campaign(&a.campaign)?;
     let token = a.token.token()?;
+    let identity = a.tls.identity()?;
     let campaign = Campaign::open(config, &a.data)?;
     let shared = Shared::new(campaign);
     if let Some(p) = &a.encoder {
@@ -154,10 +157,11 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
             .with_context(|| format!("binding the metrics endpoint {}", a.metrics))?;
         tracing::info!(addr = %metrics.local_addr()?, "metrics at /metrics");
         tokio::spawn(actaim_coordinator::metrics::serve_metrics(metrics, shared.clone(), std::future::pending()));
-        tracing::info!(%addr, data = %a.data.display(), auth = token.is_some(), "coordinator listening");
+        let tls = identity.is_some();
+        tracing::info!(%addr, data = %a.data.display(), auth = token.is_some(), tls, "coordinator listening");
         // On stdout, for scripts and tests that start it on port 0.
         println!("listening on {addr}");
-        serve(listener, shared, token, async {
+        serve_tls(listener, shared, token, identity, async {
             let _ = tokio::signal::ctrl_c().await;
         })
         .await
@@ -166,7 +170,7 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
 }
 
 pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
-    let token = a.token.token()?;
+    let access = a.access.access()?;
     let store = a
         .store
         .clone()
@@ -178,7 +182,7 @@ pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
         options.threads = t.max(1);
     }
     options.name = a.name.clone().unwrap_or_else(host_name);
-    options.token = token;
+    options.access = access;
     let stop = Arc::new(AtomicBool::new(false));
     let rt = runtime()?;
     rt.block_on(async {

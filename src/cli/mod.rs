@@ -1,8 +1,10 @@
 //! The subcommands: one file each, a clap struct and a `run`.
 
+mod access;
 mod bench;
 mod bench_collect;
 mod bench_scale;
+mod certs;
 mod cluster;
 mod collect;
 #[cfg(feature = "torch")]
@@ -14,9 +16,9 @@ mod run;
 mod select;
 mod shards;
 mod sheet;
+mod sim_worker;
 mod store;
 mod survey;
-mod token;
 #[cfg(feature = "torch")]
 mod train;
 #[cfg(feature = "torch")]

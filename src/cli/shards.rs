@@ -10,9 +10,10 @@ use anyhow::Context;
 use clap::Subcommand;
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 
+use super::access::AccessArgs;
 use super::collect::runtime;
 use super::store::{S3Args, committed_list};
-use super::token::TokenArgs;
+use actaim_worker::client::Access;
 
 #[derive(Subcommand, Debug)]
 pub enum ShardsCommand {
@@ -50,7 +51,7 @@ pub enum ShardsCommand {
         #[command(flatten)]
         s3: S3Args,
         #[command(flatten)]
-        token: TokenArgs,
+        access: AccessArgs,
     },
     /// List the objects of a store that no shard committed at the
     /// coordinator names (uploads of workers killed before their commit),
@@ -76,7 +77,7 @@ pub enum ShardsCommand {
         #[command(flatten)]
         s3: S3Args,
         #[command(flatten)]
-        token: TokenArgs,
+        access: AccessArgs,
     },
 }
 
@@ -139,8 +140,8 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
             coordinator,
             json,
             s3,
-            token,
-        } => verify(&coordinator, json, &s3.options(), token.token()?),
+            access,
+        } => verify(&coordinator, json, &s3.options(), &access.access()?),
         ShardsCommand::Gc {
             coordinator,
             store,
@@ -148,7 +149,7 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
             min_age_s,
             json,
             s3,
-            token,
+            access,
         } => gc(&GcArgs {
             coordinator: &coordinator,
             store: &store,
@@ -156,7 +157,7 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
             min_age_s,
             json,
             s3: s3.options(),
-            token: token.token()?,
+            access: access.access()?,
         }),
     }
 }
@@ -213,7 +214,7 @@ struct GcArgs<'a> {
     min_age_s: u64,
     json: bool,
     s3: S3Options,
-    token: Option<String>,
+    access: Access,
 }
 
 /// One object `gc` has a word about.
@@ -238,13 +239,8 @@ struct Verified {
     duplicated_actions: usize,
 }
 
-fn verify(
-    coordinator: &str,
-    json: bool,
-    s3: &S3Options,
-    token: Option<String>,
-) -> anyhow::Result<()> {
-    let entries = committed_list(coordinator, token)?;
+fn verify(coordinator: &str, json: bool, s3: &S3Options, access: &Access) -> anyhow::Result<()> {
+    let entries = committed_list(coordinator, access)?;
     let set = actaim_store::ShardSet::from_entries(
         entries,
         &format!("the shards committed at {coordinator}"),
@@ -303,7 +299,7 @@ fn verify(
 }
 
 fn gc(a: &GcArgs) -> anyhow::Result<()> {
-    let committed: BTreeSet<String> = committed_list(a.coordinator, a.token.clone())?
+    let committed: BTreeSet<String> = committed_list(a.coordinator, &a.access)?
         .into_iter()
         .map(|e| e.url)
         .collect();

@@ -50,13 +50,13 @@ pub struct ShardsArgs {
 }
 
 impl ShardsArgs {
-    /// The shards, listed. A coordinator needs the token.
+    /// The shards, listed. A coordinator needs the token (and its CA).
     #[cfg(feature = "torch")]
-    pub fn set(&self, token: &super::token::TokenArgs) -> anyhow::Result<Arc<ShardSet>> {
+    pub fn set(&self, access: &super::access::AccessArgs) -> anyhow::Result<Arc<ShardSet>> {
         let s3 = self.s3.options();
         let set = match (&self.coordinator, &self.shards) {
             (Some(url), _) => {
-                let entries = committed_list(url, token.token()?)?;
+                let entries = committed_list(url, &access.access()?)?;
                 ShardSet::from_entries(entries, &format!("the shards committed at {url}"), &s3)
             }
             (None, Some(store)) => ShardSet::from_store(store, &s3)
@@ -94,12 +94,15 @@ pub fn committed_in(shared: &actaim_coordinator::Shared, source: &str) -> Arc<Sh
 }
 
 /// The shards a coordinator committed, in its order.
-pub fn committed_list(url: &str, token: Option<String>) -> anyhow::Result<Vec<ShardEntry>> {
+pub fn committed_list(
+    url: &str,
+    access: &actaim_worker::client::Access,
+) -> anyhow::Result<Vec<ShardEntry>> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
     let shards = rt.block_on(async {
-        let mut client = actaim_worker::client::connect(url, token.as_deref())?;
+        let mut client = actaim_worker::client::connect(url, access)?;
         let r = client
             .list_shards(pb::ListShardsRequest {})
             .await

@@ -13,8 +13,8 @@ use actaim_trainer::train::{
 use anyhow::Context;
 use clap::{Args, Subcommand};
 
+use super::access::AccessArgs;
 use super::store::ShardsArgs;
-use super::token::TokenArgs;
 
 /// The runs.
 #[derive(Subcommand, Debug)]
@@ -83,7 +83,7 @@ pub struct AutoencoderArgs {
     #[arg(long)]
     publish: Option<String>,
     #[command(flatten)]
-    token: TokenArgs,
+    access: AccessArgs,
     #[command(flatten)]
     common: Common,
 }
@@ -104,7 +104,7 @@ pub struct ActaimArgs {
     #[arg(long)]
     pointnet: bool,
     #[command(flatten)]
-    token: TokenArgs,
+    access: AccessArgs,
     #[command(flatten)]
     common: Common,
 }
@@ -121,7 +121,7 @@ pub struct GoalArgs {
     #[arg(long)]
     out: PathBuf,
     #[command(flatten)]
-    token: TokenArgs,
+    access: AccessArgs,
     #[command(flatten)]
     common: Common,
 }
@@ -131,10 +131,10 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
     let summary = match c {
         TrainCommand::Autoencoder(a) => {
             let options = a.common.options(TrainOptions::autoencoder());
-            let shards = a.shards.set(&a.token)?;
+            let shards = a.shards.set(&a.access)?;
             let s = train_autoencoder(&shards, &a.out, &options, 128, a.common.device)?;
             if let Some(url) = &a.publish {
-                let version = publish(url, a.token.token()?, &s.encoder)?;
+                let version = publish(url, &a.access.access()?, &s.encoder)?;
                 println!(
                     "published {} to {url} as encoder version {version}",
                     s.encoder.display()
@@ -150,7 +150,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
                 Backbone::TriPlane
             };
             train_actaim(
-                &a.shards.set(&a.token)?,
+                &a.shards.set(&a.access)?,
                 &a.encoder,
                 &a.out,
                 &options,
@@ -165,7 +165,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
                 );
             }
             let options = a.common.options(TrainOptions::actaim());
-            let shards = a.shards.set(&a.token)?;
+            let shards = a.shards.set(&a.access)?;
             train_where2act(&shards, &a.encoder, &a.out, &options, a.common.device)?
         }
         TrainCommand::Campaign(a) => return super::train_campaign::run(&a),
@@ -174,7 +174,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
                 epochs: 4,
                 ..TrainOptions::actaim()
             });
-            let shards = a.shards.set(&a.token)?;
+            let shards = a.shards.set(&a.access)?;
             train_goal(&a.checkpoint, &shards, &a.out, &options, a.common.device)?
         }
     };
@@ -250,13 +250,17 @@ pub(super) fn print_summary(s: &RunSummary, png: &Path) {
 }
 
 /// Streams an encoder bundle to a coordinator; returns its version.
-pub(super) fn publish(url: &str, token: Option<String>, bundle: &Path) -> anyhow::Result<u32> {
+pub(super) fn publish(
+    url: &str,
+    access: &actaim_worker::client::Access,
+    bundle: &Path,
+) -> anyhow::Result<u32> {
     let bytes = std::fs::read(bundle).with_context(|| format!("reading {}", bundle.display()))?;
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
     rt.block_on(async {
-        let mut client = actaim_worker::client::connect(url, token.as_deref())?;
+        let mut client = actaim_worker::client::connect(url, access)?;
         let chunks: Vec<pb::EncoderChunk> = bytes
             .chunks(1 << 20)
             .map(|c| pb::EncoderChunk {

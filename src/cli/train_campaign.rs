@@ -15,9 +15,10 @@ use actaim_trainer::train::{TrainOptions, train_actaim, train_autoencoder};
 use anyhow::Context;
 use clap::Args;
 
+use super::access::AccessArgs;
 use super::store::{S3Args, committed_list};
-use super::token::TokenArgs;
 use super::train::{Common, plot_curves, print_summary, publish};
+use actaim_worker::client::Access;
 
 /// `actaim train campaign`.
 #[derive(Args, Debug)]
@@ -34,27 +35,27 @@ pub struct CampaignArgs {
     #[command(flatten)]
     s3: S3Args,
     #[command(flatten)]
-    token: TokenArgs,
+    access: AccessArgs,
     #[command(flatten)]
     common: Common,
 }
 
 /// Runs the trainer's part of the campaign.
 pub fn run(a: &CampaignArgs) -> anyhow::Result<()> {
-    let token = a.token.token()?;
+    let access = a.access.access()?;
     let url = a.coordinator.as_str();
     let poll = Duration::from_secs_f64(a.poll_s.max(0.1));
     let encoder_dir = a.out.join("autoencoder");
     let bundle = encoder_dir.join("encoder.safetensors");
-    let status = wait_for(url, &token, poll, "the bootstrap", |s| {
+    let status = wait_for(url, &access, poll, "the bootstrap", |s| {
         s.phase != "bootstrap" || s.encoder_version > 0
     })?;
     if status.encoder_version == 0 {
-        let shards = shards_of(url, &token, &a.s3)?;
+        let shards = shards_of(url, &access, &a.s3)?;
         let options = a.common.options(TrainOptions::autoencoder());
         let s = train_autoencoder(&shards, &encoder_dir, &options, 128, a.common.device)?;
         print_summary(&s, &plot_curves(&s)?);
-        let version = publish(url, token.clone(), &s.encoder)?;
+        let version = publish(url, &access, &s.encoder)?;
         println!(
             "published {} as encoder version {version}",
             s.encoder.display()
@@ -63,9 +64,9 @@ pub fn run(a: &CampaignArgs) -> anyhow::Result<()> {
         // Published by an earlier run of this trainer whose folder is gone,
         // or by an operator: label-time and training-time encoders must be
         // the same, so take the coordinator's.
-        fetch_encoder(url, &token, status.encoder_version, &bundle)?;
+        fetch_encoder(url, &access, status.encoder_version, &bundle)?;
     }
-    let done = wait_for(url, &token, poll, "the campaign to finish", |s| {
+    let done = wait_for(url, &access, poll, "the campaign to finish", |s| {
         s.phase == "done"
     })?;
     tracing::info!(
@@ -73,7 +74,7 @@ pub fn run(a: &CampaignArgs) -> anyhow::Result<()> {
         successes = done.successes,
         "campaign done; training ActAIM"
     );
-    let shards = shards_of(url, &token, &a.s3)?;
+    let shards = shards_of(url, &access, &a.s3)?;
     let options = a.common.options(TrainOptions::actaim());
     let s = train_actaim(
         &shards,
@@ -87,12 +88,8 @@ pub fn run(a: &CampaignArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn shards_of(
-    url: &str,
-    token: &Option<String>,
-    s3: &S3Args,
-) -> anyhow::Result<std::sync::Arc<ShardSet>> {
-    let entries = committed_list(url, token.clone())?;
+fn shards_of(url: &str, access: &Access, s3: &S3Args) -> anyhow::Result<std::sync::Arc<ShardSet>> {
+    let entries = committed_list(url, access)?;
     Ok(std::sync::Arc::new(ShardSet::from_entries(
         entries,
         &format!("the shards committed at {url}"),
@@ -104,13 +101,13 @@ fn shards_of(
 /// (restarting) is waited for.
 fn wait_for(
     url: &str,
-    token: &Option<String>,
+    access: &Access,
     poll: Duration,
     what: &str,
     ready: impl Fn(&pb::CampaignStatusResponse) -> bool,
 ) -> anyhow::Result<pb::CampaignStatusResponse> {
     super::collect::runtime()?.block_on(async {
-        let client = actaim_worker::client::connect(url, token.as_deref())?;
+        let client = actaim_worker::client::connect(url, access)?;
         let mut said = false;
         loop {
             let status = super::cluster::campaign_status(&client, Duration::from_secs(3600))
@@ -134,14 +131,9 @@ fn wait_for(
 }
 
 /// Writes the coordinator's encoder `version` to `path` (atomically).
-fn fetch_encoder(
-    url: &str,
-    token: &Option<String>,
-    version: u32,
-    path: &Path,
-) -> anyhow::Result<()> {
+fn fetch_encoder(url: &str, access: &Access, version: u32, path: &Path) -> anyhow::Result<()> {
     let bytes = super::collect::runtime()?.block_on(async {
-        let client = actaim_worker::client::connect(url, token.as_deref())?;
+        let client = actaim_worker::client::connect(url, access)?;
         actaim_worker::client::fetch_encoder_bytes(&client, version, Duration::from_secs(600))
             .await
             .with_context(|| format!("fetching encoder {version} from {url}"))

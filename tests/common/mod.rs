@@ -9,6 +9,35 @@ use std::time::{Duration, Instant};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_actaim");
 
+/// Runs `actaim args` to the end, as a user would (no token from the
+/// environment: each test says what it gives).
+pub fn actaim(args: &[&str]) -> std::process::Output {
+    Command::new(BIN)
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .env_remove("ACTAIM_TOKEN")
+        .output()
+        .unwrap()
+}
+
+/// `actaim args`' stdout; it must succeed.
+pub fn ok(args: &[&str]) -> String {
+    let out = actaim(args);
+    assert!(
+        out.status.success(),
+        "actaim {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// `actaim args`' stderr; it must fail.
+pub fn fails(args: &[&str]) -> String {
+    let out = actaim(args);
+    assert!(!out.status.success(), "actaim {args:?} should fail");
+    String::from_utf8(out.stderr).unwrap()
+}
+
 pub fn campaign(dir: &Path, text: &str) -> std::path::PathBuf {
     let p = dir.join("campaign.toml");
     std::fs::write(&p, text).unwrap();
@@ -47,6 +76,17 @@ pub fn start_coordinator_with(
     encoder: Option<&Path>,
     port: u16,
 ) -> (Proc, u16) {
+    start_coordinator_args(campaign, data, encoder, port, &[])
+}
+
+/// Starts a coordinator with `extra` arguments (e.g. --tls-cert/--tls-key).
+pub fn start_coordinator_args(
+    campaign: &Path,
+    data: &Path,
+    encoder: Option<&Path>,
+    port: u16,
+    extra: &[&str],
+) -> (Proc, u16) {
     let listen = format!("127.0.0.1:{port}");
     let mut command = Command::new(BIN);
     command
@@ -59,7 +99,8 @@ pub fn start_coordinator_with(
             "--metrics",
             "127.0.0.1:0",
         ])
-        .args(["--data", data.to_str().unwrap()]);
+        .args(["--data", data.to_str().unwrap()])
+        .args(extra);
     if let Some(e) = encoder {
         command.args(["--encoder", e.to_str().unwrap()]);
     }

@@ -7,7 +7,7 @@ use std::time::Duration;
 use actaim_proto::v1::coordinator_client::CoordinatorClient;
 use tonic::codegen::InterceptedService;
 use tonic::service::Interceptor;
-use tonic::transport::{Channel, Endpoint};
+use tonic::transport::{Certificate, Channel, ClientTlsConfig, Endpoint};
 use tonic::{Code, Request, Status};
 
 use crate::error::{Error, Result};
@@ -28,14 +28,49 @@ impl Interceptor for Token {
 /// The client type.
 pub type Client = CoordinatorClient<InterceptedService<Channel, Token>>;
 
-/// A lazily connecting client: the channel reconnects by itself, so a
-/// coordinator that restarts is found again.
-pub fn connect(url: &str, token: Option<&str>) -> Result<Client> {
+/// What a client needs besides the coordinator's URL.
+#[derive(Clone, Debug, Default)]
+pub struct Access {
+    /// Bearer token (None: the coordinator runs without one).
+    pub token: Option<String>,
+    /// The cluster CA's certificate (PEM) that an `https://` coordinator's
+    /// certificate must chain to (`actaim cluster init` makes both).
+    pub ca_pem: Option<Vec<u8>>,
+}
+
+/// The channel settings for `url`: TLS against `ca_pem` for `https://`,
+/// plaintext for `http://`. A mismatch is an error rather than a silent
+/// plaintext connection: tonic would skip TLS for `http://` even with a CA.
+pub fn endpoint(url: &str, ca_pem: Option<&[u8]>) -> Result<Endpoint> {
     let endpoint = Endpoint::from_shared(url.to_string())
         .map_err(|e| Error::Address(format!("{url}: {e}")))?
         .connect_timeout(Duration::from_secs(2))
         .tcp_nodelay(true);
-    let token = match token {
+    let https = url.starts_with("https://");
+    match (https, ca_pem) {
+        (true, Some(pem)) => {
+            let tls = ClientTlsConfig::new().ca_certificate(Certificate::from_pem(pem));
+            endpoint
+                .tls_config(tls)
+                .map_err(|e| Error::Address(format!("{url}: TLS settings: {e}")))
+        }
+        (true, None) => Err(Error::Address(format!(
+            "{url} is https://: give --tls-ca FILE, the cluster's CA certificate \
+             (ca.crt from `actaim cluster init`)"
+        ))),
+        (false, Some(_)) => Err(Error::Address(format!(
+            "--tls-ca is given but {url} is not https://: use https:// for a coordinator \
+             serving TLS"
+        ))),
+        (false, None) => Ok(endpoint),
+    }
+}
+
+/// A lazily connecting client: the channel reconnects by itself, so a
+/// coordinator that restarts is found again.
+pub fn connect(url: &str, access: &Access) -> Result<Client> {
+    let endpoint = endpoint(url, access.ca_pem.as_deref())?;
+    let token = match &access.token {
         Some(t) => Some(format!("Bearer {t}").parse().map_err(|_| {
             Error::Address("the token holds characters not allowed in metadata".into())
         })?),
@@ -45,6 +80,27 @@ pub fn connect(url: &str, token: Option<&str>) -> Result<Client> {
         CoordinatorClient::with_interceptor(endpoint.connect_lazy(), Token(token))
             .max_decoding_message_size(64 << 20),
     )
+}
+
+/// The TLS failure behind a status, if any: a certificate that does not
+/// chain to the given CA, a name it does not cover, or a peer that does not
+/// speak TLS. Waiting does not cure these, so they are not retried.
+pub fn tls_failure(s: &Status) -> Option<String> {
+    let mut source: Option<&(dyn std::error::Error + 'static)> = std::error::Error::source(s);
+    while let Some(e) = source {
+        if let Some(t) = e.downcast_ref::<rustls::Error>() {
+            return Some(t.to_string());
+        }
+        if let Some(t) = e
+            .downcast_ref::<std::io::Error>()
+            .and_then(|io| io.get_ref())
+            .and_then(|inner| inner.downcast_ref::<rustls::Error>())
+        {
+            return Some(t.to_string());
+        }
+        source = e.source();
+    }
+    None
 }
 
 /// Whether a status means "the coordinator is away, try again".
@@ -70,16 +126,23 @@ where
     let start = tokio::time::Instant::now();
     let mut delay = Duration::from_millis(100);
     loop {
-        match call().await {
+        let s = match call().await {
             Ok(v) => return Ok(v),
-            Err(s) if transient(&s) && start.elapsed() < patience => {
-                tracing::warn!(what, code = ?s.code(), "coordinator away ({}); retrying in {:?}", s.message(), delay);
-                crate::metrics::metrics().rpc_retried();
-                tokio::time::sleep(delay).await;
-                delay = (delay * 2).min(Duration::from_secs(5));
-            }
-            Err(s) => return Err(Error::Rpc(s)),
+            Err(s) => s,
+        };
+        if let Some(why) = tls_failure(&s) {
+            return Err(Error::Tls(format!(
+                "{why} (is --tls-ca the cluster's CA, and does the coordinator serve TLS \
+                 under the URL's host name?)"
+            )));
         }
+        if !transient(&s) || start.elapsed() >= patience {
+            return Err(Error::Rpc(s));
+        }
+        tracing::warn!(what, code = ?s.code(), "coordinator away ({}); retrying in {:?}", s.message(), delay);
+        crate::metrics::metrics().rpc_retried();
+        tokio::time::sleep(delay).await;
+        delay = (delay * 2).min(Duration::from_secs(5));
     }
 }
 

@@ -6,6 +6,9 @@ pub enum Error {
     /// The coordinator refused a request or could not be reached.
     #[error("coordinator: {0}")]
     Rpc(#[from] tonic::Status),
+    /// The TLS handshake with the coordinator failed (not retried).
+    #[error("TLS with the coordinator: {0}")]
+    Tls(String),
     /// The coordinator's address is wrong.
     #[error("coordinator address: {0}")]
     Address(String),

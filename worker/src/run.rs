@@ -14,7 +14,7 @@ use actaim_proto::v1 as pb;
 use actaim_shards::ShardWriter;
 use actaim_store::{S3Options, ShardStore, Uploaded};
 
-use crate::client::{Client, connect, with_retry};
+use crate::client::{Access, Client, connect, with_retry};
 use crate::error::{Error, Result};
 use crate::executor::{Executed, TaskContext};
 use crate::settings::CampaignSettings;
@@ -39,8 +39,8 @@ pub struct WorkerOptions {
     /// worker of the same name replaces the old one and reconciles what it
     /// left in the store.
     pub name: String,
-    /// Bearer token (None: the coordinator runs without one).
-    pub token: Option<String>,
+    /// The token and, for `https://`, the CA (none: plaintext, no token).
+    pub access: Access,
     /// Rotate shard files at this size.
     pub shard_max_bytes: u64,
     /// How long to keep retrying while the coordinator is away.
@@ -57,7 +57,7 @@ impl WorkerOptions {
             spool: None,
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             name: "worker".into(),
-            token: None,
+            access: Access::default(),
             shard_max_bytes: 64 << 20,
             patience: Duration::from_secs(120),
         }
@@ -94,7 +94,7 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
     let spool = storage::spool_dir(&store, options.spool.as_deref(), &options.name);
     std::fs::create_dir_all(&spool)
         .map_err(|e| Error::Protocol(format!("{}: {e}", spool.display())))?;
-    let mut client = connect(&options.coordinator, options.token.as_deref())?;
+    let mut client = connect(&options.coordinator, &options.access)?;
     let reg = with_retry("register", options.patience, || {
         let mut c = client.clone();
         let req = pb::RegisterWorkerRequest {
