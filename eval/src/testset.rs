@@ -18,7 +18,8 @@ pub struct TestSelection {
     /// collects).
     pub views: Vec<u32>,
     /// At most this many observations per (split, category), drawn with
-    /// `seed`; `None`: all of them.
+    /// `seed`; `None` or `Some(0)`: all of them (0 is how every command
+    /// says "all").
     pub per_category: Option<usize>,
     /// Seeds the draw.
     pub seed: u64,
@@ -60,6 +61,7 @@ pub fn test_observations(split: Split, selection: &TestSelection) -> Vec<Observa
             }
         }
         if let Some(k) = selection.per_category
+            && k > 0
             && keys.len() > k
         {
             let salt = (category as u64) << 8 | split as u64;
@@ -104,5 +106,22 @@ mod tests {
         assert_eq!(a, test_observations(Split::UnseenInstances, &some));
         let other = TestSelection { seed: 7, ..some };
         assert_ne!(a, test_observations(Split::UnseenInstances, &other));
+    }
+
+    #[test]
+    fn per_category_zero_means_all() {
+        let zero = TestSelection {
+            per_category: Some(0),
+            ..TestSelection::default()
+        };
+        for split in [
+            Split::UnseenStates,
+            Split::UnseenInstances,
+            Split::UnseenCategories,
+        ] {
+            let all = test_observations(split, &TestSelection::default());
+            assert!(!all.is_empty());
+            assert_eq!(test_observations(split, &zero), all);
+        }
     }
 }

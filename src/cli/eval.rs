@@ -56,7 +56,8 @@ pub struct EvalArgs {
     /// Proposals per observation, goal and method (Table II).
     #[arg(long, default_value_t = 100)]
     pub goal_proposals: usize,
-    /// At most this many observations per split and category (default: all).
+    /// At most this many observations per split and category (default and
+    /// 0: all).
     #[arg(long)]
     pub per_category: Option<usize>,
     /// Camera views of each (object, state).
