@@ -161,6 +161,33 @@ fn a_coordinator_serving_tls_is_reached_with_the_cluster_ca_and_refuses_the_rest
     ]);
     assert!(e.contains("invalid peer certificate: UnknownIssuer"), "{e}");
     assert!(e.contains("--tls-ca"), "{e}");
+    // The same plain words from the probe and from the readers' list.
+    let e = fails(&[
+        "cluster",
+        "health",
+        "--coordinator",
+        &https,
+        "--tls-ca",
+        wrong_ca,
+    ]);
+    assert!(
+        e.contains("TLS: invalid peer certificate: UnknownIssuer"),
+        "{e}"
+    );
+    let e = fails(&[
+        "shards",
+        "verify",
+        "--coordinator",
+        &https,
+        "--tls-ca",
+        wrong_ca,
+        "--token-file",
+        token,
+    ]);
+    assert!(
+        e.contains("TLS with the coordinator: invalid peer certificate"),
+        "{e}"
+    );
     let shards = dir.path().join("shards");
     let shards = shards.to_str().unwrap();
     let worker = |coordinator: &str, extra: &[&str]| -> Vec<String> {

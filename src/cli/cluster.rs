@@ -235,6 +235,10 @@ fn health(a: &HealthArgs) -> anyhow::Result<()> {
             .timeout(timeout)
             .connect()
             .await
+            .map_err(|e| match actaim_worker::client::tls_failure(&e) {
+                Some(why) => anyhow::anyhow!("TLS: {why} (is --tls-ca the cluster's CA?)"),
+                None => anyhow::Error::from(e),
+            })
             .with_context(|| format!("connecting to {url}"))?;
         let mut client = tonic_health::pb::health_client::HealthClient::new(channel);
         let r = client

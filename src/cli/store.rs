@@ -106,6 +106,7 @@ pub fn committed_list(
         let r = client
             .list_shards(pb::ListShardsRequest {})
             .await
+            .map_err(actaim_worker::client::call_error)
             .with_context(|| format!("listing the committed shards at {url}"))?;
         anyhow::Ok(r.into_inner().shards)
     })?;

@@ -271,6 +271,7 @@ pub(super) fn publish(
         let r = client
             .publish_encoder(tokio_stream::iter(chunks))
             .await
+            .map_err(actaim_worker::client::call_error)
             .with_context(|| format!("publishing to {url}"))?;
         anyhow::Ok(r.into_inner().version)
     })

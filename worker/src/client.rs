@@ -82,12 +82,13 @@ pub fn connect(url: &str, access: &Access) -> Result<Client> {
     )
 }
 
-/// The TLS failure behind a status, if any: a certificate that does not
-/// chain to the given CA, a name it does not cover, or a peer that does not
-/// speak TLS. Waiting does not cure these, so they are not retried.
-pub fn tls_failure(s: &Status) -> Option<String> {
-    let mut source: Option<&(dyn std::error::Error + 'static)> = std::error::Error::source(s);
-    while let Some(e) = source {
+/// The TLS failure behind an error (a status or a transport error), if
+/// any: a certificate that does not chain to the given CA, a name it does
+/// not cover, or a peer that does not speak TLS. Waiting does not cure
+/// these, so they are not retried.
+pub fn tls_failure(e: &(dyn std::error::Error + 'static)) -> Option<String> {
+    let mut at: Option<&(dyn std::error::Error + 'static)> = Some(e);
+    while let Some(e) = at {
         if let Some(t) = e.downcast_ref::<rustls::Error>() {
             return Some(t.to_string());
         }
@@ -98,9 +99,21 @@ pub fn tls_failure(s: &Status) -> Option<String> {
         {
             return Some(t.to_string());
         }
-        source = e.source();
+        at = e.source();
     }
     None
+}
+
+/// A failed call as this crate's error: a TLS failure said plainly, any
+/// other status as it is.
+pub fn call_error(s: Status) -> Error {
+    match tls_failure(&s) {
+        Some(why) => Error::Tls(format!(
+            "{why} (is --tls-ca the cluster's CA, and does the coordinator serve TLS \
+             under the URL's host name?)"
+        )),
+        None => Error::Rpc(s),
+    }
 }
 
 /// Whether a status means "the coordinator is away, try again".
@@ -130,14 +143,8 @@ where
             Ok(v) => return Ok(v),
             Err(s) => s,
         };
-        if let Some(why) = tls_failure(&s) {
-            return Err(Error::Tls(format!(
-                "{why} (is --tls-ca the cluster's CA, and does the coordinator serve TLS \
-                 under the URL's host name?)"
-            )));
-        }
-        if !transient(&s) || start.elapsed() >= patience {
-            return Err(Error::Rpc(s));
+        if tls_failure(&s).is_some() || !transient(&s) || start.elapsed() >= patience {
+            return Err(call_error(s));
         }
         tracing::warn!(what, code = ?s.code(), "coordinator away ({}); retrying in {:?}", s.message(), delay);
         crate::metrics::metrics().rpc_retried();
