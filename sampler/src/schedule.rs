@@ -169,6 +169,11 @@ pub fn round_batch(
 /// actions so far; `Ok(None)` when there is none (the next round is then all
 /// random). `dof` sets the default `k_max = 2 * dof + 1`.
 ///
+/// The mixture depends on the set of successes, not on their order: the
+/// order a coordinator counts them in follows commit timing across workers,
+/// while EM's seeded initialisation and subset pick by position. So they
+/// are put in one canonical order (by value) first.
+///
 /// # Errors
 /// [`Error::NotFinite`] for a NaN/inf action, [`Error::InvalidConfig`].
 pub fn refit(
@@ -183,7 +188,15 @@ pub fn refit(
         return Ok(None);
     }
     let options = config.fit_options(dof, fit_seed(config.seed, task_id, round));
-    Gmm::fit(successes, &options).map(Some)
+    let mut canonical = successes.to_vec();
+    canonical.sort_by(|a, b| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    Gmm::fit(&canonical, &options).map(Some)
 }
 
 /// Turns a raw mixture draw into an action: point snapped onto the surface,

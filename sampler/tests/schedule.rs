@@ -196,6 +196,31 @@ fn same_seed_same_batch_other_seed_task_or_round_differ() {
     assert_eq!(origins(&from_stored), origins(&batch(&c, 5, 1)));
 }
 
+/// A coordinator counts a task's successes in commit order, which follows
+/// the workers' timing: the refit must not see it.
+#[test]
+fn the_refit_depends_on_the_successes_not_their_order() {
+    let s = surface();
+    let c = config(32, 0.2);
+    let forward = successes(&s);
+    let mut reversed = forward.clone();
+    reversed.reverse();
+    let mut interleaved: Vec<Action> = forward.iter().step_by(2).copied().collect();
+    interleaved.extend(forward.iter().skip(1).step_by(2).copied());
+    let fit = |succ: &[Action]| refit(&c, 1, 5, 1, succ).unwrap().unwrap();
+    let a = fit(&forward);
+    for other in [&reversed, &interleaved] {
+        let b = fit(other);
+        assert_eq!(a.k(), b.k());
+        assert_eq!(a.means(), b.means());
+        assert_eq!(a.weights(), b.weights());
+        assert_eq!(
+            round_batch(&c, &s, 5, 2, Some(&a)).unwrap(),
+            round_batch(&c, &s, 5, 2, Some(&b)).unwrap()
+        );
+    }
+}
+
 #[test]
 fn bad_inputs_are_errors() {
     assert_eq!(
