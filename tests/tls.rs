@@ -33,6 +33,15 @@ fn init(dir: &Path, extra: &[&str]) -> String {
     ok(&[&["cluster", "init", "--secrets", s], extra].concat())
 }
 
+/// [`ok`] and [`fails`] for arguments built as owned strings.
+fn ok_with(args: Vec<String>) -> String {
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
+fn fails_with(args: Vec<String>) -> String {
+    fails(&args.iter().map(String::as_str).collect::<Vec<_>>())
+}
+
 fn mode(p: &Path) -> u32 {
     use std::os::unix::fs::PermissionsExt;
     std::fs::metadata(p).unwrap().permissions().mode() & 0o777
@@ -133,32 +142,28 @@ fn a_coordinator_serving_tls_is_reached_with_the_cluster_ca_and_refuses_the_rest
         token.to_str().unwrap(),
     );
 
+    let status_args = |url: &str, ca: &str| -> Vec<String> {
+        [
+            "cluster",
+            "status",
+            "--coordinator",
+            url,
+            "--tls-ca",
+            ca,
+            "--token-file",
+            token,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
     let health = ok(&["cluster", "health", "--coordinator", &https, "--tls-ca", ca]);
     assert!(health.contains("is serving"), "{health}");
-    let status = ok(&[
-        "cluster",
-        "status",
-        "--coordinator",
-        &by_name,
-        "--tls-ca",
-        ca,
-        "--token-file",
-        token,
-    ]);
+    let status = ok_with(status_args(&by_name, ca));
     assert!(status.contains("0/8 actions counted"), "{status}");
 
     // A CA that did not sign the coordinator's certificate: refused at
     // once (not retried as if the coordinator were away), saying why.
-    let e = fails(&[
-        "cluster",
-        "status",
-        "--coordinator",
-        &https,
-        "--tls-ca",
-        wrong_ca,
-        "--token-file",
-        token,
-    ]);
+    let e = fails_with(status_args(&https, wrong_ca));
     assert!(e.contains("invalid peer certificate: UnknownIssuer"), "{e}");
     assert!(e.contains("--tls-ca"), "{e}");
     // The same plain words from the probe and from the readers' list.
@@ -198,8 +203,6 @@ fn a_coordinator_serving_tls_is_reached_with_the_cluster_ca_and_refuses_the_rest
             .map(String::from)
             .collect()
     };
-    let fails_with =
-        |args: Vec<String>| fails(&args.iter().map(String::as_str).collect::<Vec<_>>());
     let e = fails_with(worker(
         &https,
         &["--tls-ca", wrong_ca, "--token-file", token],
@@ -237,15 +240,6 @@ fn a_coordinator_serving_tls_is_reached_with_the_cluster_ca_and_refuses_the_rest
             .unwrap(),
     );
     assert!(wait(&mut w, Duration::from_secs(120)).success());
-    let status = ok(&[
-        "cluster",
-        "status",
-        "--coordinator",
-        &https,
-        "--tls-ca",
-        ca,
-        "--token-file",
-        token,
-    ]);
+    let status = ok_with(status_args(&https, ca));
     assert!(status.starts_with("done: 8/8 actions counted"), "{status}");
 }
