@@ -1,9 +1,12 @@
 //! The main job end to end on a tiny campaign, with real processes: the
-//! coordinator and a worker collect (bootstrap, autoencoder published in
-//! between, labeled rounds), every model trains, the harness evaluates and
-//! the report is written with exactly the numbers the harness computed;
-//! the same seed gives the same outcomes; rerun, the job resumes without
-//! redoing anything.
+//! coordinator and two workers collect (bootstrap, autoencoder trained
+//! and published in between, labeled rounds), every model trains, the
+//! harness evaluates every test observation and the report is written
+//! with exactly the numbers (and intervals) the harness's outcomes give;
+//! the same seed gives the same autoencoder, the same outcomes and the
+//! same metrics.json byte for byte, whichever worker took which lease;
+//! rerun, the job resumes without redoing anything, and a retrained model
+//! is evaluated again.
 
 #![allow(clippy::unwrap_used)]
 
@@ -36,14 +39,10 @@ fn run(out: &std::path::Path, campaign: &std::path::Path) -> String {
             "--campaign",
             campaign.to_str().unwrap(),
             "--workers",
-            "1",
+            "2",
             "--ae-epochs",
             "1",
-            "--actaim-epochs",
-            "1",
-            "--pn2-epochs",
-            "1",
-            "--where2act-epochs",
+            "--epochs",
             "1",
             "--goal-epochs",
             "1",
@@ -141,19 +140,43 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
     for task in ["dec_dof", "inc_dof"] {
         assert!(metrics["table2"]["actaim"][task]["unseen_states"]["avg"].is_number());
     }
+    // The intervals too: recomputed from the outcomes with the run's seed.
+    let summary = actaim_eval::summary::summarize(
+        &table1,
+        &table2,
+        &actaim_eval::summary::BootstrapConfig::default(),
+    );
+    same_numbers(
+        &metrics["intervals"],
+        &serde_json::to_value(&summary).unwrap(),
+    );
+    assert!(
+        metrics["intervals"]["ratios"]["actaim/random ssr"]["unseen_states"]["avg"]["lo"]
+            .is_number()
+            || metrics["table1"]["random"]["unseen_states"]["avg"]["ssr"] == 0.0
+    );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("unseen_states") || report.contains("Unseen states"));
     assert!(out.join("figures").read_dir().unwrap().count() >= 3);
 
-    // The same campaign and seed in another folder: the same outcomes,
-    // whichever worker wrote which shard.
+    // The same campaign and seed in another folder: the same autoencoder
+    // (trained on the bootstrap two workers collected), the same outcomes
+    // and the same metrics.json, byte for byte, whichever worker wrote
+    // which shard.
     let other = dir.path().join("other");
     run(&other, &c);
-    assert_eq!(
-        std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap(),
-        std::fs::read_to_string(other.join("eval/outcomes.json")).unwrap(),
-        "same seed, different outcomes"
-    );
+    for f in [
+        "autoencoder/encoder.safetensors",
+        "actaim/actaim.safetensors",
+        "where2act/where2act.safetensors",
+        "eval/outcomes.json",
+        "metrics.json",
+    ] {
+        assert!(
+            std::fs::read(out.join(f)).unwrap() == std::fs::read(other.join(f)).unwrap(),
+            "same seed, a different {f}"
+        );
+    }
 
     // Rerun: every stage finds its work done.
     let before = std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap();
@@ -162,5 +185,34 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
     assert_eq!(
         before,
         std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap()
+    );
+
+    // A retrained model (one epoch more: other weights) is evaluated
+    // again, and the report names the weights it describes.
+    let w2a = out.join("where2act");
+    let o = Command::new(BIN)
+        .args(["train", "where2act", "--shards"])
+        .arg(out.join("shards"))
+        .arg("--encoder")
+        .arg(out.join("autoencoder/encoder.safetensors"))
+        .arg("--out")
+        .arg(&w2a)
+        .args(["--epochs", "2"])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let again = run(&out, &c);
+    assert!(!again.contains("evaluation already done"), "{again}");
+    let outcomes: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap())
+            .unwrap();
+    let digest =
+        actaim_store::sha256_hex(&std::fs::read(w2a.join("where2act.safetensors")).unwrap());
+    assert_eq!(outcomes["checkpoints"]["where2act"], digest.as_str());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains(&digest[..12]),
+        "the report names the weights"
     );
 }

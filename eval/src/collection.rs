@@ -3,6 +3,7 @@
 //! ones reached under random (round 0) versus adaptive (GMM) collection,
 //! the paper's Fig. 2. Reads the shards' evaluation-only channel.
 
+use actaim_objects::modes::{Direction, feasible_modes};
 use actaim_store::ShardSet;
 
 use crate::error::Result;
@@ -10,6 +11,11 @@ use crate::outcome::CollectionStats;
 
 /// The round number the coordinator gives bootstrap actions.
 const BOOTSTRAP_ROUND: u32 = u32::MAX;
+
+/// A mode's name in the statistics, e.g. `dof0+`.
+fn mode_name(dof: u32, increase: bool) -> String {
+    format!("dof{dof}{}", if increase { '+' } else { '-' })
+}
 
 /// Statistics over every shard of `shards` (a folder's, a store's or a
 /// coordinator's committed shards). A shard that cannot be read is skipped
@@ -45,10 +51,26 @@ pub fn collection_stats(shards: &ShardSet, campaign: &str) -> Result<CollectionS
             let mode = r
                 .ground_truth
                 .mode
-                .map(|(dof, increase)| format!("dof{dof}{}", if increase { '+' } else { '-' }));
+                .map(|(dof, increase)| mode_name(dof, increase));
             if r.round == BOOTSTRAP_ROUND {
                 stats.bootstrap += 1;
                 continue;
+            }
+            let round = stats
+                .task_rounds
+                .entry(r.ground_truth.task_id.clone())
+                .or_default()
+                .entry(r.round)
+                .or_default();
+            round.tried += 1;
+            if round.feasible.is_empty() {
+                round.feasible = feasible_modes(&r.ground_truth.fractions_before)
+                    .into_iter()
+                    .map(|m| mode_name(m.dof as u32, m.direction == Direction::Increase))
+                    .collect();
+            }
+            if let Some(m) = &mode {
+                *round.modes.entry(m.clone()).or_default() += 1;
             }
             stats.labeled += 1;
             stats.labeled_positive += u64::from(r.label);

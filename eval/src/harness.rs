@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use actaim_encoder::{InputSpec, preprocess};
 use actaim_objects::library::object;
-use actaim_objects::modes::{Direction, Mode, achieved_mode, feasible_modes};
+use actaim_objects::modes::{Direction, Mode, achieved_mode, all_modes, feasible_modes};
 use actaim_shards::{CameraParams, TaskKey, TaskObservation};
 use actaim_sim::{
     Action, ActionError, Framing, ObjectModel, ObserveConfig, Scene, SimConfig, execute, observe,
@@ -26,7 +26,8 @@ use tch::Tensor;
 
 use crate::error::{Error, Result};
 use crate::outcome::{
-    GoalOutcomes, GoalTask, ObservationKey, ObservationOutcomes, PointScores, TEST_SPLITS,
+    GoalMotion, GoalOutcomes, GoalTask, ObservationKey, ObservationOutcomes, PointScores,
+    TEST_SPLITS,
 };
 use crate::testset::{TestSelection, test_observations};
 
@@ -90,6 +91,24 @@ pub struct EvalResults {
     pub table2: Vec<GoalOutcomes>,
     /// Q_p heatmaps of a few observations (ActAIM, one prior z each).
     pub point_scores: Vec<PointScores>,
+}
+
+/// Where the evaluation's time goes (logged at the end).
+#[derive(Default)]
+struct Timings {
+    observe: std::time::Duration,
+    propose: std::time::Duration,
+    simulate: std::time::Duration,
+    episodes: usize,
+}
+
+impl Timings {
+    fn time<T>(slot: &mut std::time::Duration, f: impl FnOnce() -> T) -> T {
+        let start = std::time::Instant::now();
+        let out = f();
+        *slot += start.elapsed();
+        out
+    }
 }
 
 /// One observation, built in simulation.
@@ -157,30 +176,75 @@ fn task_data(key: &ObservationKey, o: &Observed, input: &InputSpec) -> Result<Ar
     )?))
 }
 
-/// Executes each action in a fresh scene of `o`; the mode each achieved.
+/// What one executed proposal did: the mode it achieved and how each DoF
+/// moved (fractions of its range; `None` when the gripper could not start
+/// or the proposal was not valid).
+#[derive(Clone, Debug, Default)]
+struct Executed {
+    mode: Option<Mode>,
+    change: Option<Vec<f32>>,
+}
+
+/// Executes each action in a fresh scene of `o`.
 /// An action the gripper cannot start (inside the object), that is not a
 /// valid action at all, or whose simulation diverged counts as a failure.
-fn execute_all(o: &Observed, actions: &[[f32; 10]], sim: &SimConfig) -> Result<Vec<Option<Mode>>> {
+fn execute_all(o: &Observed, actions: &[[f32; 10]], sim: &SimConfig) -> Result<Vec<Executed>> {
     actions
         .par_iter()
         .map(|v| {
             let mut scene = Scene::new(&o.model, o.state, sim)?;
             match execute(&mut scene, &Action::from_vector(v)) {
-                Ok(outcome) => Ok(achieved_mode(
-                    &outcome.fractions_before,
-                    &outcome.fractions_after,
-                )),
+                Ok(outcome) => Ok(Executed {
+                    mode: achieved_mode(&outcome.fractions_before, &outcome.fractions_after),
+                    change: Some(
+                        outcome
+                            .fractions_after
+                            .iter()
+                            .zip(&outcome.fractions_before)
+                            .map(|(a, b)| a - b)
+                            .collect(),
+                    ),
+                }),
                 Err(actaim_sim::Error::InvalidAction(
                     ActionError::StartInsideObject(_)
                     | ActionError::NotFinite(_)
                     | ActionError::NonUnitQuaternion(_)
                     | ActionError::NonUnitDirection(_),
                 ))
-                | Err(actaim_sim::Error::Diverged { .. }) => Ok(None),
+                | Err(actaim_sim::Error::Diverged { .. }) => Ok(Executed::default()),
                 Err(e) => Err(Error::from(e)),
             }
         })
         .collect()
+}
+
+/// The modes of executed proposals, padded with failures to `n`.
+fn modes_of(executed: &[Executed], n: usize) -> Vec<Option<Mode>> {
+    pad_failures(executed.iter().map(|e| e.mode).collect(), n)
+}
+
+/// How each proposal moved the DoFs, seen from the goal `mode`.
+fn motions_of(executed: &[Executed], mode: Mode, n: usize) -> Vec<Option<GoalMotion>> {
+    let mut out: Vec<Option<GoalMotion>> = executed
+        .iter()
+        .map(|e| {
+            let change = e.change.as_ref()?;
+            let goal = change.get(mode.dof).copied().unwrap_or(0.0);
+            let toward = match mode.direction {
+                Direction::Increase => goal,
+                Direction::Decrease => -goal,
+            };
+            let other = change
+                .iter()
+                .enumerate()
+                .filter(|(d, _)| *d != mode.dof)
+                .map(|(_, c)| c.abs())
+                .fold(0.0, f32::max);
+            Some(GoalMotion { toward, other })
+        })
+        .collect();
+    out.resize(n.max(out.len()), None);
+    out
 }
 
 fn random_proposals(o: &Observed, n: usize, rng: &mut ChaCha8Rng) -> Vec<[f32; 10]> {
@@ -197,16 +261,15 @@ fn random_proposals(o: &Observed, n: usize, rng: &mut ChaCha8Rng) -> Vec<[f32; 1
 /// primitives (push first), or all of one primitive.
 fn primitive_proposals(
     model: &LoadedModel,
-    task: Arc<TaskData>,
+    prepared: &actaim_trainer::propose::Prepared,
     primitives: &[(Primitive, usize)],
     rng: &mut ChaCha8Rng,
 ) -> Vec<[f32; 10]> {
-    let prepared = model.prepare(task);
     let device = model.device();
     let mut out = Vec::new();
     for &(p, n) in primitives {
         if n > 0 {
-            out.extend(model.propose(&prepared, &p.code(n as i64, device), rng));
+            out.extend(model.propose(prepared, &p.code(n as i64, device), rng));
         }
     }
     out
@@ -242,10 +305,11 @@ pub fn evaluate(models: &Models, config: &EvalConfig) -> Result<EvalResults> {
     );
     let mut results = EvalResults::default();
     let mut running: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    let mut timings = Timings::default();
     for (i, key) in keys.iter().enumerate() {
-        let o = observe_key(key, config)?;
+        let o = Timings::time(&mut timings.observe, || observe_key(key, config))?;
         let heat = i % heat_every == 0 && results.point_scores.len() < config.heatmaps;
-        let (t1, t2, scores) = evaluate_one(models, config, key, &o, heat)?;
+        let (t1, t2, scores) = evaluate_one(models, config, key, &o, heat, &mut timings)?;
         for r in &t1 {
             let e = running.entry(r.method.clone()).or_default();
             e.0 += r.outcomes.iter().filter(|m| m.is_some()).count();
@@ -264,6 +328,16 @@ pub fn evaluate(models: &Models, config: &EvalConfig) -> Result<EvalResults> {
         );
     }
     bar.finish_and_clear();
+    let simulate = timings.simulate.as_secs_f64();
+    tracing::info!(
+        observations = keys.len(),
+        episodes = timings.episodes,
+        observe_s = timings.observe.as_secs_f64(),
+        propose_s = timings.propose.as_secs_f64(),
+        simulate_s = simulate,
+        episodes_per_s = timings.episodes as f64 / simulate.max(1e-9),
+        "evaluation done"
+    );
     Ok(results)
 }
 
@@ -279,8 +353,10 @@ fn evaluate_one(
     key: &ObservationKey,
     o: &Observed,
     heat: bool,
+    timings: &mut Timings,
 ) -> Result<OneResult> {
     let n = config.proposals;
+    let start = std::time::Instant::now();
     // Table I: every method's proposals, then all simulated together.
     let mut proposals: Vec<(&str, Vec<[f32; 10]>)> = Vec::new();
     proposals.push((
@@ -302,25 +378,38 @@ fn evaluate_one(
             point_scores = Some(heatmap(key, o, model, &prepared, &z));
         }
     }
-    if let Some(model) = &models.where2act {
-        let task = task_data(key, o, &model.encoder.description().input)?;
+    // Prepared once per observation: Table I and both goals use it.
+    let where2act = match &models.where2act {
+        Some(model) => Some((
+            model,
+            model.prepare(task_data(key, o, &model.encoder.description().input)?),
+        )),
+        None => None,
+    };
+    if let Some((model, prepared)) = &where2act {
         let split = [(Primitive::Push, n / 2), (Primitive::Pull, n - n / 2)];
         let mut rng = rng_for(config.seed, key, "where2act");
         proposals.push((
             "where2act",
-            primitive_proposals(model, task, &split, &mut rng),
+            primitive_proposals(model, prepared, &split, &mut rng),
         ));
     }
+    timings.propose += start.elapsed();
     let mut table1 = Vec::new();
     for (method, actions) in &proposals {
+        let executed = Timings::time(&mut timings.simulate, || {
+            execute_all(o, actions, &config.sim)
+        })?;
+        timings.episodes += executed.len();
         table1.push(ObservationOutcomes {
             method: (*method).to_string(),
             key: key.clone(),
             gt_modes: o.gt_modes.clone(),
-            outcomes: pad_failures(execute_all(o, actions, &config.sim)?, n),
+            object_modes: all_modes(o.fractions.len()),
+            outcomes: modes_of(&executed, n),
         });
     }
-    let table2 = goals(models, config, key, o)?;
+    let table2 = goals(models, where2act.as_ref(), config, key, o, timings)?;
     Ok((table1, table2, point_scores))
 }
 
@@ -382,55 +471,74 @@ fn goal_for(
 
 fn goals(
     models: &Models,
+    where2act: Option<&(&LoadedModel, actaim_trainer::propose::Prepared)>,
     config: &EvalConfig,
     key: &ObservationKey,
     o: &Observed,
+    timings: &mut Timings,
 ) -> Result<Vec<GoalOutcomes>> {
     let n = config.goal_proposals;
-    if n == 0 || (models.goal.is_none() && models.where2act.is_none()) {
+    if n == 0 || (models.goal.is_none() && where2act.is_none()) {
         return Ok(Vec::new());
     }
+    let start = std::time::Instant::now();
+    let goal_model = match &models.goal {
+        Some(model) => {
+            let input = model.encoder.description().input;
+            Some((model, input, model.prepare(task_data(key, o, &input)?)))
+        }
+        None => None,
+    };
+    timings.propose += start.elapsed();
     let mut out = Vec::new();
     for task in GoalTask::ALL {
         let mut rng = rng_for(config.seed, key, task.name());
         let Some((mode, fractions)) = goal_for(task, o, config.goal_step, &mut rng) else {
             continue;
         };
+        let goal_change = (fractions[mode.dof] - o.fractions[mode.dof]).abs();
+        let start = std::time::Instant::now();
         let mut proposals: Vec<(&str, Vec<[f32; 10]>)> = Vec::new();
-        if let Some(model) = &models.goal {
-            let input = model.encoder.description().input;
+        if let Some((model, input, prepared)) = &goal_model {
             let goal_scene = Scene::with_fractions(&o.model, &fractions, &config.sim)?;
             let (_, goal_depth) =
                 render_view(&goal_scene, &o.framing, o.view, &config.observe, false)?;
-            let goal_depth = preprocess(&goal_depth, &input)
+            let goal_depth = preprocess(&goal_depth, input)
                 .map_err(|e| Error::Config(format!("goal image: {e}")))?;
-            let prepared = model.prepare(task_data(key, o, &input)?);
-            if let Some(z) = model.goal_latent(&prepared, &goal_depth) {
+            if let Some(z) = model.goal_latent(prepared, &goal_depth) {
                 let z = z.repeat([n as i64, 1]);
-                proposals.push(("actaim", model.propose(&prepared, &z, &mut rng)));
+                proposals.push(("actaim", model.propose(prepared, &z, &mut rng)));
             }
         }
-        if let Some(model) = &models.where2act {
+        if let Some((model, prepared)) = where2act {
             // Where2Act knows its primitives' motions: push for a goal
             // that closes, pull for one that opens.
             let primitive = match task {
                 GoalTask::DecDof => Primitive::Push,
                 GoalTask::IncDof => Primitive::Pull,
             };
-            let task_input = task_data(key, o, &model.encoder.description().input)?;
             proposals.push((
                 "where2act",
-                primitive_proposals(model, task_input, &[(primitive, n)], &mut rng),
+                primitive_proposals(model, prepared, &[(primitive, n)], &mut rng),
             ));
         }
+        timings.propose += start.elapsed();
         for (method, actions) in proposals {
-            let outcomes = pad_failures(execute_all(o, &actions, &config.sim)?, n);
+            let executed = Timings::time(&mut timings.simulate, || {
+                execute_all(o, &actions, &config.sim)
+            })?;
+            timings.episodes += executed.len();
             out.push(GoalOutcomes {
                 method: method.to_string(),
                 task,
                 key: key.clone(),
                 goal: mode,
-                reached: outcomes.iter().map(|m| *m == Some(mode)).collect(),
+                goal_change,
+                reached: modes_of(&executed, n)
+                    .iter()
+                    .map(|m| *m == Some(mode))
+                    .collect(),
+                motions: motions_of(&executed, mode, n),
             });
         }
     }

@@ -11,6 +11,8 @@
 //! - [`harness`]: proposals of every method, executed in simulation.
 //! - [`outcome`]: what the harness records per observation and method.
 //! - [`metrics`]: ssr, eta, H and the tables, from outcomes alone.
+//! - [`summary`]: every average with its bootstrap interval, under both
+//!   definitions, and the headline ratios.
 //! - [`collection`]: the campaign's statistics and mode shares (Fig. 2).
 //! - [`report`]: report.md, metrics.json and the PNG figures; [`paper`]:
 //!   the paper's own numbers.
@@ -22,6 +24,7 @@ pub mod metrics;
 pub mod outcome;
 pub mod paper;
 pub mod report;
+pub mod summary;
 pub mod testset;
 
 pub use error::{Error, Result};

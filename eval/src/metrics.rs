@@ -140,12 +140,47 @@ pub fn weighted_normalized_entropy(outcomes: &[Option<Mode>], gt_modes: &[Mode])
     ssr(outcomes) * normalized + 0.0
 }
 
-/// The three metrics of one method on one observation.
+/// Which modes eta and H count as the ground truth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum ModesDefinition {
+    /// The modes feasible from the observation's state (a closed drawer
+    /// cannot close further): ours, the default tables.
+    Feasible,
+    /// Every mode of the object, both directions of each DoF, as the
+    /// paper's "total GT modes" reads.
+    Total,
+}
+
+impl ModesDefinition {
+    /// Both, ours first.
+    pub const ALL: [ModesDefinition; 2] = [ModesDefinition::Feasible, ModesDefinition::Total];
+
+    /// The metrics.json name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ModesDefinition::Feasible => "feasible_modes",
+            ModesDefinition::Total => "total_modes",
+        }
+    }
+}
+
+/// The three metrics of one method on one observation (feasible modes).
 pub fn observation_metrics(o: &ObservationOutcomes) -> Metrics {
+    observation_metrics_with(o, ModesDefinition::Feasible)
+}
+
+/// The three metrics of one method on one observation under `definition`.
+/// Outcomes recorded before the object's modes were (empty
+/// `object_modes`) fall back to the feasible ones.
+pub fn observation_metrics_with(o: &ObservationOutcomes, definition: ModesDefinition) -> Metrics {
+    let modes = match definition {
+        ModesDefinition::Total if !o.object_modes.is_empty() => &o.object_modes,
+        _ => &o.gt_modes,
+    };
     Metrics {
         ssr: ssr(&o.outcomes),
-        eta: weighted_modes_ratio(&o.outcomes, &o.gt_modes),
-        entropy: weighted_normalized_entropy(&o.outcomes, &o.gt_modes),
+        eta: weighted_modes_ratio(&o.outcomes, modes),
+        entropy: weighted_normalized_entropy(&o.outcomes, modes),
     }
 }
 

@@ -65,6 +65,10 @@ pub struct ObservationOutcomes {
     pub key: ObservationKey,
     /// The ground-truth modes feasible from the state.
     pub gt_modes: Vec<Mode>,
+    /// Every mode of the object (both directions of each DoF), reachable
+    /// from this state or not: the paper's "total GT modes".
+    #[serde(default)]
+    pub object_modes: Vec<Mode>,
     /// Per proposal, the mode it achieved; `None` when nothing moved by 10 %
     /// of its range (or the gripper could not start there).
     pub outcomes: Vec<Option<Mode>>,
@@ -81,8 +85,44 @@ pub struct GoalOutcomes {
     pub key: ObservationKey,
     /// The goal: this DoF moved this way (by at least 10 % of its range).
     pub goal: Mode,
-    /// Per proposal, whether it reached the goal.
+    /// How far the goal moves its DoF, as a share of its range (positive;
+    /// the goal step clamped to the range).
+    #[serde(default)]
+    pub goal_change: f32,
+    /// Per proposal, whether it reached the goal's mode (the goal DoF moved
+    /// most, the goal's way, by at least 10 % of its range).
     pub reached: Vec<bool>,
+    /// Per proposal, how the DoFs moved (empty for a proposal the gripper
+    /// could not start, or that was never proposed).
+    #[serde(default)]
+    pub motions: Vec<Option<GoalMotion>>,
+}
+
+/// How one proposal moved the DoFs, seen from its goal (fractions of each
+/// DoF's range).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GoalMotion {
+    /// The goal DoF's change in the goal's direction (negative: the other
+    /// way).
+    pub toward: f32,
+    /// The largest absolute change of any other DoF.
+    pub other: f32,
+}
+
+impl GoalOutcomes {
+    /// Per proposal, whether it reached the goal by the stricter definition:
+    /// the goal DoF moved the goal's way by at least half of the goal's
+    /// change, and no other DoF moved by 10 % of its range or more.
+    pub fn reached_strict(&self) -> Vec<bool> {
+        (0..self.reached.len())
+            .map(|i| {
+                self.motions.get(i).copied().flatten().is_some_and(|m| {
+                    m.toward >= 0.5 * self.goal_change
+                        && m.other < actaim_objects::modes::SUCCESS_FRACTION
+                })
+            })
+            .collect()
+    }
 }
 
 /// The campaign's collection, for the report (Fig. 2 and the statistics).
@@ -112,6 +152,21 @@ pub struct CollectionStats {
     pub labeled_positive: u64,
     /// Interactions that carry a label (collected with an encoder).
     pub labeled: u64,
+    /// Per task and labeled round, what its interactions found (Fig. 2 per
+    /// task: rounds hold equal numbers of interactions).
+    #[serde(default)]
+    pub task_rounds: std::collections::BTreeMap<String, std::collections::BTreeMap<u32, TaskRound>>,
+}
+
+/// One round of one task in the collection (ground truth).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TaskRound {
+    /// Interactions.
+    pub tried: u64,
+    /// Successful ones per mode name (e.g. `dof0+`).
+    pub modes: std::collections::BTreeMap<String, u64>,
+    /// The modes feasible from the task's state, by name.
+    pub feasible: Vec<String>,
 }
 
 /// The point score Q_p over one observation's point cloud (Fig. 4).

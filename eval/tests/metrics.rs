@@ -49,6 +49,7 @@ fn obs(
         method: method.to_string(),
         key: key(split, category, 0),
         gt_modes: gt,
+        object_modes: Vec::new(),
         outcomes,
     }
 }
@@ -281,7 +282,9 @@ fn table2_averages_goal_success_over_categories() {
         task,
         key: key(Split::UnseenInstances, category, 0),
         goal: m(0, true),
+        goal_change: 0.3,
         reached,
+        motions: Vec::new(),
     };
     let results = vec![
         goal(

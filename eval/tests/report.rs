@@ -56,6 +56,7 @@ fn inputs(curves_dir: &std::path::Path) -> ReportInputs {
                     method: method.to_string(),
                     key: key(split, category, state),
                     gt_modes: gt.clone(),
+                    object_modes: Vec::new(),
                     outcomes,
                 });
             }
@@ -70,7 +71,9 @@ fn inputs(curves_dir: &std::path::Path) -> ReportInputs {
                     task,
                     key: key(split, category, 0),
                     goal: m(0, task == GoalTask::IncDof),
+                    goal_change: 0.3,
                     reached: (0..4).map(|p| (p + i) % 3 == 0).collect(),
+                    motions: Vec::new(),
                 });
             }
         }
@@ -91,6 +94,7 @@ fn inputs(curves_dir: &std::path::Path) -> ReportInputs {
         adaptive_modes: Default::default(),
         labeled_positive: 25,
         labeled: 100,
+        ..CollectionStats::default()
     };
     let points: Vec<(f64, f64)> = (0..50)
         .map(|i| (f64::from(i % 10) * 4.0, f64::from(i / 10) * 4.0))
@@ -118,6 +122,7 @@ fn inputs(curves_dir: &std::path::Path) -> ReportInputs {
         ],
         stages: vec![("collect".to_string(), 12.5), ("train".to_string(), 30.0)],
         machine: "test machine".to_string(),
+        models: Vec::new(),
         proposals: 8,
         seed: 7,
     }
@@ -163,7 +168,21 @@ fn writes_metrics_report_and_figures() {
     assert_eq!(collection, inputs.collection);
     assert_eq!(json["proposals"], 8);
     assert_eq!(json["seed"], 7);
-    assert_eq!(json["stages"]["train"], 30.0);
+    // Timings stay out of metrics.json (two runs must give the same file).
+    assert!(json.get("stages").is_none());
+    // Every average carries its interval, the point value inside it.
+    let ci =
+        &json["intervals"]["table1"]["feasible_modes"]["actaim"]["unseen_states"]["ssr"]["avg"];
+    let (lo, value, hi) = (
+        ci["lo"].as_f64().expect("lo"),
+        ci["value"].as_f64().expect("value"),
+        ci["hi"].as_f64().expect("hi"),
+    );
+    assert!(lo <= value && value <= hi, "{ci}");
+    assert!(
+        (value - t1["actaim"]["unseen_states"]["avg"].ssr).abs() < 1e-12,
+        "{ci}"
+    );
     assert!(json["table1"]["actaim"]["unseen_states"]["avg"]["entropy"].is_f64());
 
     // report.md: the sections and table headers.

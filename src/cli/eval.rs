@@ -1,10 +1,11 @@
 //! `actaim eval` and `actaim report`: the evaluation of a run folder's
 //! trained models on the three test splits, and its report.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use actaim_eval::harness::{EvalConfig, EvalResults, Models, evaluate};
-use actaim_eval::report::{ReportInputs, write_report};
+use actaim_eval::report::{ModelInfo, ReportInputs, write_report};
 use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::train::{LoadedModel, load_model};
 use anyhow::Context;
@@ -53,8 +54,9 @@ pub struct EvalArgs {
     /// Proposals per observation and method (Table I).
     #[arg(long, default_value_t = 100)]
     pub proposals: usize,
-    /// Proposals per observation, goal and method (Table II).
-    #[arg(long, default_value_t = 100)]
+    /// Proposals per observation, goal and method (Table II; the main
+    /// job's default too).
+    #[arg(long, default_value_t = 50)]
     pub goal_proposals: usize,
     /// At most this many observations per split and category (default and
     /// 0: all).
@@ -86,11 +88,60 @@ impl EvalArgs {
     }
 }
 
-/// What `eval/outcomes.json` holds: the settings and every outcome.
+/// What `eval/outcomes.json` holds: the settings, the checkpoints
+/// evaluated (name -> SHA-256 of its weights) and every outcome.
 #[derive(Serialize, Deserialize)]
 pub struct OutcomesFile {
     pub config: EvalConfig,
+    #[serde(default)]
+    pub checkpoints: BTreeMap<String, String>,
     pub results: EvalResults,
+}
+
+/// The models the evaluation reads, by their run folder's names.
+pub const EVALUATED: [&str; 4] = ["actaim", "actaim_pn2", "where2act", "goal"];
+
+/// The SHA-256 of each evaluated checkpoint present in the run folder:
+/// the outcomes file is valid for exactly these weights.
+pub fn checkpoint_digests(layout: &RunLayout) -> anyhow::Result<BTreeMap<String, String>> {
+    let mut out = BTreeMap::new();
+    for name in EVALUATED {
+        let path = layout.checkpoint(name);
+        if path.exists() {
+            let bytes =
+                std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+            out.insert(name.to_string(), actaim_store::sha256_hex(&bytes));
+        }
+    }
+    Ok(out)
+}
+
+/// Each trained model of the run folder: its digest and training budget.
+fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<ModelInfo> {
+    let mut out = Vec::new();
+    for name in ["autoencoder", "actaim", "actaim_pn2", "where2act", "goal"] {
+        let ck = actaim_trainer::checkpoint::Checkpoint::new(&layout.model_dir(name), name);
+        let Some(meta) = std::fs::read_to_string(&ck.meta)
+            .ok()
+            .and_then(|t| serde_json::from_str::<actaim_trainer::train::RunMeta>(&t).ok())
+        else {
+            continue;
+        };
+        let sha256 = std::fs::read(&ck.tensors)
+            .map(|b| actaim_store::sha256_hex(&b))
+            .unwrap_or_default();
+        out.push(ModelInfo {
+            name: name.to_string(),
+            evaluated: evaluated.get(name).cloned(),
+            epochs: meta.history.len() as u32,
+            samples: meta.history.iter().map(|h| h.samples).sum(),
+            steps: meta.history.last().map_or(0, |h| h.step),
+            batch_size: meta.options.batch_size,
+            lr: meta.options.lr,
+            sha256,
+        });
+    }
+    out
 }
 
 fn load_if_present(path: &Path, device: DeviceChoice) -> anyhow::Result<Option<LoadedModel>> {
@@ -113,10 +164,18 @@ pub fn eval(a: &EvalArgs) -> anyhow::Result<PathBuf> {
         goal: load_if_present(&layout.checkpoint("goal"), a.device)?,
     };
     let config = a.config();
+    let checkpoints = checkpoint_digests(&layout)?;
     let start = std::time::Instant::now();
     let results = evaluate(&models, &config)?;
     let path = layout.outcomes();
-    write_json(&path, &OutcomesFile { config, results })?;
+    write_json(
+        &path,
+        &OutcomesFile {
+            config,
+            checkpoints,
+            results,
+        },
+    )?;
     println!(
         "evaluated in {:.0} s; outcomes in {}",
         start.elapsed().as_secs_f64(),
@@ -212,6 +271,7 @@ pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
         curves,
         stages,
         machine: machine(),
+        models: model_infos(&layout, &outcomes.checkpoints),
         proposals: outcomes.config.proposals,
         seed: outcomes.config.seed,
     };

@@ -27,9 +27,9 @@ use super::eval::{EvalArgs, OutcomesFile, ReportArgs, RunLayout, write_json};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Run folder.
-    #[arg(long, default_value = "runs/default")]
-    out: PathBuf,
+    /// Run folder (default: runs/default, or runs/seed-N with --seed N).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Campaign file (default: the embedded campaign of the main job,
     /// coordinator/campaigns/pipeline.toml).
     #[arg(long)]
@@ -40,15 +40,11 @@ pub struct RunArgs {
     /// Autoencoder epochs.
     #[arg(long, default_value_t = 2)]
     ae_epochs: u32,
-    /// ActAIM epochs.
-    #[arg(long, default_value_t = 3)]
-    actaim_epochs: u32,
-    /// ActAIM-PN++ epochs (its step is ~6x cheaper than the tri-plane's).
-    #[arg(long, default_value_t = 3)]
-    pn2_epochs: u32,
-    /// Where2Act-style baseline epochs.
-    #[arg(long, default_value_t = 1)]
-    where2act_epochs: u32,
+    /// Epochs of ActAIM, its PointNet++ ablation and the Where2Act-style
+    /// baseline: one flag, so that the three compared models train on the
+    /// same budget (the same samples, batch size and learning rate).
+    #[arg(long, default_value_t = 2)]
+    epochs: u32,
     /// Goal-conditional fine-tuning epochs.
     #[arg(long, default_value_t = 1)]
     goal_epochs: u32,
@@ -57,9 +53,8 @@ pub struct RunArgs {
     eval: PipelineEval,
 }
 
-/// The evaluation's settings in the main job (a subset of the test
-/// observations by default, so that the job fits 20 minutes on two cores;
-/// `--per-category 0` evaluates all of them).
+/// The evaluation's settings in the main job (every test observation by
+/// default).
 #[derive(Args, Debug)]
 struct PipelineEval {
     /// Proposals per observation and method (Table I).
@@ -68,12 +63,14 @@ struct PipelineEval {
     /// Proposals per observation, goal and method (Table II).
     #[arg(long, default_value_t = 50)]
     goal_proposals: usize,
-    /// Observations per split and category (0: all).
-    #[arg(long, default_value_t = 3)]
-    per_category: usize,
-    /// Seeds training and evaluation.
+    /// At most this many observations per split and category (0: all).
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    per_category: usize,
+    /// Seeds the whole job: the campaign (in place of its file's seed),
+    /// training and evaluation. Without it: the campaign's seed, and the
+    /// run folder runs/default.
+    #[arg(long)]
+    seed: Option<u64>,
 }
 
 /// Seconds spent per stage, summed over every invocation (`stages.json`).
@@ -124,9 +121,10 @@ fn after_training(s: &RunSummary) -> anyhow::Result<()> {
 fn bootstrap_encoder(
     layout: &RunLayout,
     a: &RunArgs,
+    seed: u64,
     shared: &actaim_coordinator::Shared,
 ) -> anyhow::Result<()> {
-    let opts = options(TrainOptions::autoencoder(), a.ae_epochs, a.eval.seed);
+    let opts = options(TrainOptions::autoencoder(), a.ae_epochs, seed);
     // Exactly what the coordinator counted, promoted or not yet.
     let s = train_autoencoder(
         &super::store::committed_in(shared, "the bootstrap"),
@@ -144,12 +142,20 @@ fn bootstrap_encoder(
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
-    let layout = RunLayout::new(&a.out);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let config = match &a.campaign {
+    let out = a.out.clone().unwrap_or_else(|| match a.eval.seed {
+        None => PathBuf::from("runs/default"),
+        Some(n) => PathBuf::from(format!("runs/seed-{n}")),
+    });
+    let layout = RunLayout::new(&out);
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let mut config = match &a.campaign {
         Some(p) => CampaignConfig::from_toml_file(p)?,
         None => CampaignConfig::embedded_pipeline()?,
     };
+    if let Some(seed) = a.eval.seed {
+        config.seed = seed;
+    }
+    let seed = config.seed;
     if config.bootstrap_actions_per_task == 0 {
         anyhow::bail!(
             "campaign '{}' has no bootstrap (bootstrap_actions_per_task = 0): the main job trains its depth autoencoder on the bootstrap's interactions before the labeled rounds",
@@ -162,8 +168,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
 
     let shards = stages.time("collect", || {
         let (s, shards) =
-            super::collect::collect_campaign(config, &a.out, a.workers, None, |shared| {
-                bootstrap_encoder(&layout, &a, shared)
+            super::collect::collect_campaign(config, &out, a.workers, None, |shared| {
+                bootstrap_encoder(&layout, &a, seed, shared)
             })?;
         println!(
             "collected {} interactions ({} successes by the labels) over {} tasks into {shards} shards",
@@ -177,18 +183,17 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let encoder = layout
         .model_dir("autoencoder")
         .join(actaim_trainer::train::ENCODER_FILE);
-    let seed = a.eval.seed;
-    for (run, epochs) in [
-        (ModelRun::ActAim(Backbone::TriPlane), a.actaim_epochs),
-        (ModelRun::ActAim(Backbone::PointNet), a.pn2_epochs),
-        (ModelRun::Where2Act, a.where2act_epochs),
+    for run in [
+        ModelRun::ActAim(Backbone::TriPlane),
+        ModelRun::ActAim(Backbone::PointNet),
+        ModelRun::Where2Act,
     ] {
         stages.time(&format!("train {}", run.name()), || {
             let s = train_model(
                 &shards,
                 &encoder,
                 &layout.model_dir(run.name()),
-                &options(TrainOptions::actaim(), epochs, seed),
+                &options(TrainOptions::actaim(), a.epochs, seed),
                 run,
                 DeviceChoice::Cpu,
             )?;
@@ -207,7 +212,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         after_training(&s)
     })?;
     let eval_args = EvalArgs {
-        run: a.out.clone(),
+        run: out.clone(),
         proposals: a.eval.proposals,
         goal_proposals: a.eval.goal_proposals,
         per_category: (a.eval.per_category > 0).then_some(a.eval.per_category),
@@ -216,19 +221,19 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         device: DeviceChoice::Cpu,
     };
     stages.time("eval", || {
-        if outcomes_match(&layout.outcomes(), &eval_args) {
+        if outcomes_match(&layout, &eval_args)? {
             println!("evaluation already done: {}", layout.outcomes().display());
             return Ok(());
         }
         super::eval::eval(&eval_args).map(|_| ())
     })?;
     let report = super::eval::report(&ReportArgs {
-        run: a.out.clone(),
+        run: out.clone(),
         campaign,
         shards: None,
         s3: super::store::S3Args::default(),
     })?;
-    print_table(&a.out.join("metrics.json"))?;
+    print_table(&out.join("metrics.json"))?;
     println!(
         "done in {:.0} s (this invocation); report {}",
         total.elapsed().as_secs_f64(),
@@ -237,12 +242,16 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Whether the outcomes file exists and was made with these settings.
-fn outcomes_match(path: &Path, a: &EvalArgs) -> bool {
-    std::fs::read_to_string(path)
+/// Whether the outcomes file exists and was made with these settings from
+/// exactly the checkpoints there now (a retrained model is re-evaluated).
+fn outcomes_match(layout: &RunLayout, a: &EvalArgs) -> anyhow::Result<bool> {
+    let Some(file) = std::fs::read_to_string(layout.outcomes())
         .ok()
         .and_then(|s| serde_json::from_str::<OutcomesFile>(&s).ok())
-        .is_some_and(|f| f.config == a.config())
+    else {
+        return Ok(false);
+    };
+    Ok(file.config == a.config() && file.checkpoints == super::eval::checkpoint_digests(layout)?)
 }
 
 /// Prints Table I's averages from metrics.json.

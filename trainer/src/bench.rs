@@ -25,7 +25,8 @@ use crate::train::{TrainOptions, codes};
 pub struct TrainBench {
     /// Autoencoder training samples/s (batch 16, 128x128).
     pub ae_samples_per_s: f64,
-    /// ActAIM (tri-plane) training samples/s (batch 64, real batches).
+    /// ActAIM (tri-plane) training samples/s (batch 64, real batches drawn
+    /// as training draws them).
     pub actaim_samples_per_s: f64,
     /// The same autoencoder step in eager PyTorch, samples/s.
     pub pytorch_ae_samples_per_s: f64,
@@ -192,7 +193,11 @@ pub fn run(shards: &Path, repo_root: &Path) -> Result<TrainBench> {
     }
     let ae = median(&mut ours);
     let torch_ae = median(&mut theirs);
-    let actaim = actaim_rate(&dataset)?;
+    // The step on batches as ActAIM's training draws them (samples of a
+    // task together): batches of 64 distinct tasks run the tri-plane
+    // encoder 64 times and would time another workload.
+    let training = Dataset::open_folder(shards, input, TrainOptions::actaim().loader())?;
+    let actaim = actaim_rate(&training)?;
     Ok(TrainBench {
         ae_samples_per_s: ae,
         actaim_samples_per_s: actaim,

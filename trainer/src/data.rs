@@ -80,6 +80,8 @@ pub struct Batch {
     pub actions: Vec<[f32; 10]>,
     /// Per sample, 0 or 1.
     pub labels: Vec<f32>,
+    /// Per sample, the coordinator's id of its action.
+    pub action_ids: Vec<u64>,
 }
 
 impl Batch {
@@ -102,6 +104,7 @@ impl Batch {
             depth_after: Vec::new(),
             actions: Vec::with_capacity(samples.len()),
             labels: Vec::with_capacity(samples.len()),
+            action_ids: Vec::with_capacity(samples.len()),
         };
         for s in samples {
             let i = *index.entry(s.task.task_id.clone()).or_insert_with(|| {
@@ -112,6 +115,7 @@ impl Batch {
             batch.depth_after.extend_from_slice(&s.depth_after);
             batch.actions.push(s.action);
             batch.labels.push(if s.label { 1.0 } else { 0.0 });
+            batch.action_ids.push(s.action_id);
         }
         batch.tasks = tasks;
         batch
@@ -136,10 +140,12 @@ pub enum Labels {
     Any,
     /// Only those labeled by an encoder (the ActAIM model).
     LabeledOnly,
-    /// BASELINE ONLY (Where2Act-style): every interaction, its label
-    /// replaced by the simulator's ground truth (a DoF moved >= 10 % of its
-    /// range), read from the shards' evaluation channel. The paper gives
-    /// Where2Act the modes; ActAIM never reads this.
+    /// BASELINE ONLY (Where2Act-style): the interactions ActAIM trains on
+    /// (those labeled by an encoder: the same samples, so equal epochs are
+    /// equal budgets), each label replaced by the simulator's ground truth
+    /// (a DoF moved >= 10 % of its range), read from the shards'
+    /// evaluation channel. The paper gives Where2Act the modes; ActAIM
+    /// never reads this.
     GroundTruthSuccess,
 }
 
@@ -418,7 +424,7 @@ fn read_shard(
             continue;
         }
         let labeled = i.encoder_version > 0;
-        if labels == Labels::LabeledOnly && !labeled {
+        if labels != Labels::Any && !labeled {
             continue;
         }
         let task = match tasks.get(&i.task_id) {

@@ -62,6 +62,33 @@ impl ResMlp {
     }
 }
 
+impl ResMlp {
+    /// The MLP over every pair (row of `a`, row of `c`), `[C * A, out]`
+    /// (rows: `c`-major), for inputs `[a_i, c_j]`: the input layer is
+    /// linear, so `W [a; c] + b = W_a a + (W_c c + b)` is summed from the
+    /// two parts instead of materialising the `C * A` concatenated inputs
+    /// (the same function; ~40 % of Q_p's work at hidden 64, and the
+    /// memory traffic of the copies).
+    pub fn forward_pairs(&self, a: &Tensor, c: &Tensor) -> Tensor {
+        let fa = a.size()[1];
+        let fc = c.size()[1];
+        let w = &self.input.ws;
+        let ha = a.matmul(&w.narrow(1, 0, fa).tr());
+        let mut hc = c.matmul(&w.narrow(1, fa, fc).tr());
+        if let Some(b) = &self.input.bs {
+            hc += b;
+        }
+        let hidden = ha.size()[1];
+        let mut h = (hc.unsqueeze(1) + ha.unsqueeze(0))
+            .relu()
+            .view([-1, hidden]);
+        for (x, y) in &self.blocks {
+            h = (&h + y.forward(&x.forward(&h).relu())).relu();
+        }
+        self.output.forward(&h)
+    }
+}
+
 impl Module for ResMlp {
     fn forward(&self, x: &Tensor) -> Tensor {
         let mut h = self.input.forward(x).relu();
@@ -322,6 +349,13 @@ impl ActAim {
             .squeeze_dim(1)
     }
 
+    /// Q_p's logits of every point (`vp`: `[P, F]`) under each latent
+    /// (`z`: `[M, L]`): `[M, P]`.
+    pub fn q_point_logits_grid(&self, vp: &Tensor, z: &Tensor) -> Tensor {
+        let (m, p) = (z.size()[0], vp.size()[0]);
+        self.q_point.forward_pairs(vp, z).view([m, p])
+    }
+
     /// Q_p's logit for (v_p, z).
     pub fn q_point_logit(&self, vp: &Tensor, z: &Tensor) -> Tensor {
         self.q_point
@@ -408,5 +442,28 @@ impl ActAim {
             accuracy,
             total,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pairs_give_the_mlp_of_the_concatenated_inputs() {
+        tch::manual_seed(3);
+        let vs = nn::VarStore::new(Device::Cpu);
+        let mlp = ResMlp::new(&vs.root(), 5 + 3, 16, 2, 1);
+        let a = Tensor::randn([7, 5], (Kind::Float, Device::Cpu));
+        let c = Tensor::randn([4, 3], (Kind::Float, Device::Cpu));
+        let pairs = tch::no_grad(|| mlp.forward_pairs(&a, &c));
+        // Rows c-major: pair (j, i) is row j * 7 + i.
+        let cat = Tensor::cat(
+            &[a.repeat([4, 1]), c.repeat_interleave_self_int(7, 0, None)],
+            1,
+        );
+        let direct = tch::no_grad(|| mlp.forward(&cat));
+        let diff = (pairs - direct).abs().max().double_value(&[]);
+        assert!(diff < 1e-5, "{diff}");
     }
 }

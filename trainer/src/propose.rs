@@ -19,8 +19,11 @@ use crate::train::LoadedModel;
 /// enough that one z does not give one point only.
 pub const TOP_FRACTION: f64 = 0.05;
 
-/// Rows of (point, z) pairs scored at once (bounds memory).
-const CHUNK_ROWS: i64 = 65_536;
+/// Rows of (point, z) pairs scored at once: bounds memory, and keeps each
+/// layer's activations (rows x 64 floats, 2 MB) in the cache between
+/// layers (the evaluation's proposals took 38-41 s on 42 observations at
+/// 8,192 rows, 46 s at 65,536, 42 s at 2,048; 2 cores, AMD EPYC).
+const CHUNK_ROWS: i64 = 8_192;
 
 /// One observation's tensors and per-point features, computed once.
 pub struct Prepared {
@@ -101,21 +104,39 @@ impl LoadedModel {
     }
 
     /// Q_p in (0, 1) of every visible point under each latent: `[n, P]`.
+    /// Each distinct latent is scored once: a primitive's code or a goal's
+    /// latent is the same for every proposal, and its scores with it.
     pub fn point_scores(&self, prepared: &Prepared, z: &Tensor) -> Tensor {
         let n = z.size()[0];
         let p = prepared.len() as i64;
         if p == 0 || n == 0 {
             return Tensor::zeros([n, p], (Kind::Float, self.device()));
         }
+        let (distinct, of_row) = distinct_rows(z);
+        if distinct.len() < n as usize {
+            let device = z.device();
+            let pick = Tensor::from_slice(&distinct).to_device(device);
+            let scores = self.score_points(prepared, &z.index_select(0, &pick));
+            return scores.index_select(0, &Tensor::from_slice(&of_row).to_device(device));
+        }
+        self.score_points(prepared, z)
+    }
+
+    fn score_points(&self, prepared: &Prepared, z: &Tensor) -> Tensor {
+        let n = z.size()[0];
+        let p = prepared.len() as i64;
         let per_chunk = (CHUNK_ROWS / p).max(1);
         tch::no_grad(|| {
             let mut rows = Vec::new();
             let mut start = 0;
             while start < n {
                 let m = per_chunk.min(n - start);
-                let zs = z.narrow(0, start, m).repeat_interleave_self_int(p, 0, None);
-                let vp = prepared.features.repeat([m, 1]);
-                rows.push(self.model.q_point_logit(&vp, &zs).sigmoid().view([m, p]));
+                let zs = z.narrow(0, start, m);
+                rows.push(
+                    self.model
+                        .q_point_logits_grid(&prepared.features, &zs)
+                        .sigmoid(),
+                );
                 start += m;
             }
             Tensor::cat(&rows, 0)
@@ -163,13 +184,40 @@ impl LoadedModel {
     }
 }
 
+/// The first row index of each distinct row of `z` (bit-equal rows are
+/// the same), and each row's position among those.
+fn distinct_rows(z: &Tensor) -> (Vec<i64>, Vec<i64>) {
+    let rows: Vec<Vec<f32>> =
+        Vec::<Vec<f32>>::try_from(z.to_device(Device::Cpu)).unwrap_or_default();
+    let mut first: std::collections::HashMap<Vec<u32>, i64> = std::collections::HashMap::new();
+    let mut distinct = Vec::new();
+    let mut of_row = Vec::with_capacity(rows.len());
+    for (i, row) in rows.iter().enumerate() {
+        let bits: Vec<u32> = row.iter().map(|x| x.to_bits()).collect();
+        let k = *first.entry(bits).or_insert_with(|| {
+            distinct.push(i as i64);
+            distinct.len() as i64 - 1
+        });
+        of_row.push(k);
+    }
+    (distinct, of_row)
+}
+
 /// A point index drawn among the best [`TOP_FRACTION`] of `scores`,
 /// weighted by score.
 fn draw_top_point<R: Rng + ?Sized>(scores: &[f32], rng: &mut R) -> usize {
     let mut order: Vec<usize> = (0..scores.len()).collect();
-    order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    let best_first = |a: &usize, b: &usize| scores[*b].total_cmp(&scores[*a]).then(a.cmp(b));
     let k = ((scores.len() as f64 * TOP_FRACTION).ceil() as usize).clamp(1, scores.len().max(1));
-    let top = &order[..k.min(order.len())];
+    let k = k.min(order.len());
+    // The best k in order (a total order: ties by index), without sorting
+    // the rest.
+    if k < order.len() {
+        order.select_nth_unstable_by(k, best_first);
+    }
+    order.truncate(k);
+    order.sort_by(best_first);
+    let top = &order[..];
     let total: f64 = top.iter().map(|&i| f64::from(scores[i].max(1e-6))).sum();
     let mut r = rng.random::<f64>() * total;
     for &i in top {
@@ -202,6 +250,14 @@ mod tests {
             assert!(draw_top_point(&scores, &mut rng) >= 95);
         }
         assert_eq!(draw_top_point(&[0.3], &mut rng), 0);
+    }
+
+    #[test]
+    fn repeated_latents_are_scored_once() {
+        let z = Tensor::from_slice(&[1.0f32, 2.0, 3.0, 4.0, 1.0, 2.0, 5.0, 6.0]).view([4, 2]);
+        let (distinct, of_row) = distinct_rows(&z);
+        assert_eq!(distinct, vec![0, 1, 3]);
+        assert_eq!(of_row, vec![0, 1, 0, 2]);
     }
 
     #[test]

@@ -11,7 +11,7 @@ use actaim_encoder::{DepthEncoder, EncoderDescription};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tch::nn::VarStore;
-use tch::{Device, Tensor};
+use tch::{Device, Kind, Tensor};
 
 use crate::autoencoder::{AutoEncoder, ENCODER_PATH, Encoder};
 use crate::checkpoint::Checkpoint;
@@ -105,6 +105,9 @@ pub struct EpochLosses {
     pub terms: Vec<(String, f64)>,
     /// Training samples per second this epoch.
     pub samples_per_s: f64,
+    /// Training samples presented this epoch (the budget's unit).
+    #[serde(default)]
+    pub samples: u64,
 }
 
 /// A run's progress, in the checkpoint's JSON.
@@ -337,6 +340,7 @@ pub fn train_autoencoder(
             validation,
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+            samples,
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
         let note = format!("autoencoder epoch {} of {}", epoch + 1, options.epochs);
@@ -409,11 +413,82 @@ pub fn codes(encoder: &Encoder, inputs: &Inputs) -> (Tensor, Tensor) {
     })
 }
 
+/// The frozen E_D's codes of every image seen so far: the depth after by
+/// action id, the depth before by task. E_D does not change during a
+/// run, so each image is encoded once, not once per epoch (the validation
+/// pass reuses them too).
+#[derive(Default)]
+struct CodeCache {
+    after: std::collections::HashMap<u64, Tensor>,
+    before: std::collections::HashMap<String, Tensor>,
+}
+
+impl CodeCache {
+    /// The codes before `[B, code]` and after `[B, code]` of `batch`.
+    fn codes(&mut self, encoder: &Encoder, batch: &Batch, inputs: &Inputs) -> (Tensor, Tensor) {
+        tch::no_grad(|| {
+            let missing: Vec<i64> = (0..batch.len())
+                .filter(|&i| !self.after.contains_key(&batch.action_ids[i]))
+                .map(|i| i as i64)
+                .collect();
+            if !missing.is_empty() {
+                let idx = Tensor::from_slice(&missing).to_device(inputs.depth_after.device());
+                let codes = encoder.forward(&inputs.depth_after.index_select(0, &idx));
+                for (row, &i) in missing.iter().enumerate() {
+                    let code = codes.get(row as i64);
+                    self.after.insert(batch.action_ids[i as usize], code);
+                }
+            }
+            let new_tasks: Vec<i64> = (0..batch.tasks.len())
+                .filter(|&t| !self.before.contains_key(&batch.tasks[t].task_id))
+                .map(|t| t as i64)
+                .collect();
+            if !new_tasks.is_empty() {
+                let idx = Tensor::from_slice(&new_tasks).to_device(inputs.depth_before.device());
+                let codes = encoder.forward(&inputs.depth_before.index_select(0, &idx));
+                for (row, &t) in new_tasks.iter().enumerate() {
+                    let code = codes.get(row as i64);
+                    self.before
+                        .insert(batch.tasks[t as usize].task_id.clone(), code);
+                }
+            }
+            let after: Vec<&Tensor> = batch.action_ids.iter().map(|id| &self.after[id]).collect();
+            let before: Vec<&Tensor> = batch
+                .tasks
+                .iter()
+                .map(|t| &self.before[&t.task_id])
+                .collect();
+            (
+                Tensor::stack(&before, 0).index_select(0, &inputs.task_index),
+                Tensor::stack(&after, 0),
+            )
+        })
+    }
+}
+
 fn term_rows(terms: &[(&str, f64)], n: f64) -> Vec<(String, f64)> {
     terms
         .iter()
         .map(|(k, v)| ((*k).to_string(), v / n))
         .collect()
+}
+
+/// The codes a run's losses need: E_D's (cached) for ActAIM; none for the
+/// Where2Act-style baseline, whose latent is its primitive's code.
+fn run_codes(
+    cache: &mut CodeCache,
+    run: ModelRun,
+    encoder: &Encoder,
+    batch: &Batch,
+    inputs: &Inputs,
+) -> (Tensor, Tensor) {
+    match run {
+        ModelRun::ActAim(_) => cache.codes(encoder, batch, inputs),
+        ModelRun::Where2Act => {
+            let none = Tensor::zeros([0], (Kind::Float, inputs.depth_after.device()));
+            (none.shallow_clone(), none)
+        }
+    }
 }
 
 /// Which model a run of [`train_model`] trains.
@@ -484,7 +559,7 @@ pub fn train_actaim(
     )
 }
 
-/// Trains the Where2Act-style baseline on every interaction of the shards
+/// Trains the Where2Act-style baseline on the interactions ActAIM trains on,
 /// with ground-truth success labels (the baseline only: see
 /// [`Labels::GroundTruthSuccess`]); writes `<out>/where2act.safetensors`.
 ///
@@ -547,6 +622,7 @@ pub fn train_model(
     let mut meta = resume(&ck, fresh, &vs, &mut adam)?;
     let curves = out.join(curves_file(name));
     let estimate = batches_estimate(&dataset);
+    let mut cache = CodeCache::default();
     for epoch in meta.history.len() as u32..options.epochs {
         let pb = progress(
             estimate,
@@ -564,7 +640,7 @@ pub fn train_model(
         ];
         for batch in dataset.batches(u64::from(epoch), Split::Train, labels) {
             let inputs = Inputs::of_batch(&batch, device);
-            let (e0, e1) = codes(&encoder, &inputs);
+            let (e0, e1) = run_codes(&mut cache, run, &encoder, &batch, &inputs);
             adam.zero_grad();
             let l = model.losses(&inputs, &e0, &e1, run.latent(&inputs), true);
             l.total.backward();
@@ -601,7 +677,7 @@ pub fn train_model(
                 dataset.batches(u64::from(epoch), Split::Validation, labels),
                 |b| {
                     let inputs = Inputs::of_batch(b, device);
-                    let (e0, e1) = codes(&encoder, &inputs);
+                    let (e0, e1) = run_codes(&mut cache, run, &encoder, b, &inputs);
                     model
                         .losses(&inputs, &e0, &e1, run.latent(&inputs), false)
                         .total
@@ -616,6 +692,7 @@ pub fn train_model(
             validation,
             terms: term_rows(&terms, n as f64),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+            samples: samples as u64,
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }
@@ -752,6 +829,7 @@ pub fn train_goal(
             validation: None,
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+            samples: samples as u64,
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }

@@ -39,11 +39,13 @@ pub(super) fn figures(
     inputs: &ReportInputs,
     t1: &Table1,
     t2: &Table2,
+    rounds: &[RoundSummary],
 ) -> Result<Figures> {
     let mut figs = Figures::default();
     table1_figures(dir, t1, &mut figs)?;
     table2_figure(dir, t2, &mut figs)?;
     mode_pies(dir, &inputs.collection, &mut figs)?;
+    rounds_figure(dir, rounds, &mut figs)?;
     point_score_figures(dir, &inputs.point_scores, &mut figs)?;
     curves_figure(dir, &inputs.curves, &mut figs)?;
     Ok(figs)
@@ -177,6 +179,49 @@ fn table2_figure(dir: &Path, t2: &Table2, figs: &mut Figures) -> Result<()> {
         result,
         &path,
         "Table II, goal success rate, split averages".to_string(),
+    )
+}
+
+/// Fig. 2 per task: each round's per-task means side by side.
+fn rounds_figure(dir: &Path, rounds: &[RoundSummary], figs: &mut Figures) -> Result<()> {
+    if rounds.is_empty() {
+        figs.notes
+            .push("collection_rounds.png: no labeled rounds in the shards".into());
+        return Ok(());
+    }
+    let groups: Vec<String> = ["success rate", "mode coverage", "normalized entropy"]
+        .map(String::from)
+        .to_vec();
+    let series: Vec<(String, Vec<f64>)> = rounds
+        .iter()
+        .map(|r| {
+            let name = if r.round == 0 {
+                "round 0 (random)".to_string()
+            } else {
+                format!("round {} (GMM)", r.round)
+            };
+            (
+                name,
+                vec![
+                    r.success_rate.value,
+                    r.mode_coverage.value,
+                    r.normalized_entropy.value,
+                ],
+            )
+        })
+        .collect();
+    let path = dir.join("collection_rounds.png");
+    let result = actaim_plots::grouped_bars(
+        &path,
+        "Collection per task: random against GMM rounds",
+        "mean over tasks",
+        &groups,
+        &series,
+    );
+    figs.add(
+        result,
+        &path,
+        "Fig. 2 per task: success rate, mode coverage and normalized mode entropy per round (equal interactions per task and round)".into(),
     )
 }
 

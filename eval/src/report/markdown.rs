@@ -3,7 +3,14 @@
 #[allow(clippy::wildcard_imports)]
 use super::*;
 
-pub(super) fn markdown(inputs: &ReportInputs, t1: &Table1, t2: &Table2, figs: &Figures) -> String {
+pub(super) fn markdown(
+    inputs: &ReportInputs,
+    t1: &Table1,
+    t2: &Table2,
+    summary: &Summary,
+    rounds: &[RoundSummary],
+    figs: &Figures,
+) -> String {
     let mut md = String::new();
     let title = if inputs.run_name.is_empty() {
         "ActAIM evaluation".to_string()
@@ -13,9 +20,11 @@ pub(super) fn markdown(inputs: &ReportInputs, t1: &Table1, t2: &Table2, figs: &F
     let _ = writeln!(md, "# {title}\n");
     how_it_was_made(&mut md, inputs);
     collection(&mut md, &inputs.collection);
-    table1_section(&mut md, t1);
-    table2_section(&mut md, t2);
-    ratio_section(&mut md, t1);
+    rounds_section(&mut md, rounds);
+    headline_section(&mut md, summary);
+    table1_section(&mut md, t1, summary);
+    table2_section(&mut md, t2, summary);
+    ratio_section(&mut md, summary);
     figures_section(&mut md, figs);
     md
 }
@@ -46,6 +55,32 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
         md,
         "- a proposal succeeds when any DoF moves by at least 10 % of its range; its mode is the DoF that moved most and its direction (ground truth, used only here)\n"
     );
+    if !inputs.models.is_empty() {
+        let _ = writeln!(
+            md,
+            "| model | epochs | samples presented | steps | batch | lr | weights (SHA-256) | evaluated |"
+        );
+        let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---|---|");
+        for m in &inputs.models {
+            let evaluated = match &m.evaluated {
+                None => "-".to_string(),
+                Some(d) if *d == m.sha256 => "these weights".to_string(),
+                Some(d) => format!("**other weights** ({}): rerun `actaim eval`", short(d)),
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | `{}` | {evaluated} |",
+                m.name,
+                m.epochs,
+                m.samples,
+                m.steps,
+                m.batch_size,
+                m.lr,
+                short(&m.sha256)
+            );
+        }
+        md.push('\n');
+    }
     if !inputs.stages.is_empty() {
         let total: f64 = inputs.stages.iter().map(|(_, s)| s).sum();
         let _ = writeln!(md, "| stage | seconds | share |");
@@ -56,6 +91,11 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
         }
         let _ = writeln!(md, "| **total** | **{total:.1}** | 100.0 % |\n");
     }
+}
+
+/// The first 12 hex digits of a digest.
+fn short(digest: &str) -> &str {
+    digest.get(..12).unwrap_or(digest)
 }
 
 fn rate(successes: u64, tried: u64) -> String {
@@ -112,6 +152,44 @@ fn collection(md: &mut String, c: &CollectionStats) {
     );
 }
 
+fn rounds_section(md: &mut String, rounds: &[RoundSummary]) {
+    if rounds.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "### Random against adaptive collection, per task\n");
+    let _ = writeln!(
+        md,
+        "Each labeled round gives every task the same number of interactions: round 0 eps-random, the later ones sampled from the task's GMM. Per task (ground truth), then the mean over tasks with its 95 % bootstrap interval over tasks: the success rate, the distinct feasible modes reached, their share of the task's feasible modes, and the entropy of the successes' modes over ln(feasible modes). The last column: of all successes, the share on a DoF other than the first.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| round | tasks | interactions | success rate % | distinct modes | mode coverage % | normalized entropy % | other-DoF share % |"
+    );
+    let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rounds {
+        let kind = if r.round == 0 {
+            "0 (random)".to_string()
+        } else {
+            format!("{} (GMM)", r.round)
+        };
+        let count =
+            |e: &crate::summary::Estimate| format!("{:.2} [{:.2}, {:.2}]", e.value, e.lo, e.hi);
+        let share = |e: &crate::summary::Estimate| pct_ci(e.value, Some((e.lo, e.hi)), false);
+        let _ = writeln!(
+            md,
+            "| {kind} | {} | {} | {} | {} | {} | {} | {} |",
+            r.tasks,
+            r.interactions,
+            share(&r.success_rate),
+            count(&r.distinct_modes),
+            share(&r.mode_coverage),
+            share(&r.normalized_entropy),
+            pct(r.other_dof_share)
+        );
+    }
+    md.push('\n');
+}
+
 fn metric_title(metric: &str) -> &'static str {
     match metric {
         "ssr" => "Sample success rate (ssr, %)",
@@ -120,7 +198,43 @@ fn metric_title(metric: &str) -> &'static str {
     }
 }
 
-fn table1_section(md: &mut String, t1: &Table1) {
+/// The interval of a Table I cell (feasible modes).
+fn t1_ci(
+    s: &Summary,
+    method: &str,
+    split: Split,
+    metric: &str,
+    column: &str,
+) -> Option<(f64, f64)> {
+    let e = s
+        .table1
+        .get(ModesDefinition::Feasible.name())?
+        .get(method)?
+        .get(split.name())?
+        .get(metric)?
+        .get(column)?;
+    Some((e.lo, e.hi))
+}
+
+/// The interval of a Table II cell (mode match).
+fn t2_ci(
+    s: &Summary,
+    method: &str,
+    task: GoalTask,
+    split: Split,
+    column: &str,
+) -> Option<(f64, f64)> {
+    let e = s
+        .table2
+        .get("mode")?
+        .get(method)?
+        .get(task.name())?
+        .get(split.name())?
+        .get(column)?;
+    Some((e.lo, e.hi))
+}
+
+fn table1_section(md: &mut String, t1: &Table1, summary: &Summary) {
     let _ = writeln!(
         md,
         "## Table I: self-supervised affordance mode discovery\n"
@@ -154,7 +268,11 @@ fn table1_section(md: &mut String, t1: &Table1) {
                         .iter()
                         .map(|c| table1_value(t1, m, split, c, metric))
                         .collect();
-                    (vec![m.clone()], values)
+                    let intervals = columns
+                        .iter()
+                        .map(|c| t1_ci(summary, m, split, metric, c))
+                        .collect();
+                    (vec![m.clone()], values, intervals)
                 })
                 .collect();
             push_table(md, &head, &rows, &[(0, rows.len())]);
@@ -172,11 +290,12 @@ fn table1_section(md: &mut String, t1: &Table1) {
             let rows: Vec<_> = TABLE1_ROWS
                 .iter()
                 .map(|m| {
-                    let values = columns
+                    let values: Vec<_> = columns
                         .iter()
                         .map(|c| table1_value(&paper_t1, m, split, c, metric))
                         .collect();
-                    (vec![m.to_string()], values)
+                    let none = vec![None; values.len()];
+                    (vec![m.to_string()], values, none)
                 })
                 .collect();
             push_table(md, &head, &rows, &[(0, rows.len())]);
@@ -194,6 +313,7 @@ fn table2_label(task: GoalTask, method: &str) -> String {
 
 fn table2_rows(
     table: &Table2,
+    summary: Option<&Summary>,
     methods: &[String],
     split: Split,
     columns: &[String],
@@ -207,14 +327,22 @@ fn table2_rows(
                 .iter()
                 .map(|c| table2_value(table, m, task, split, c))
                 .collect();
-            rows.push((vec![task.name().to_string(), table2_label(task, m)], values));
+            let intervals = columns
+                .iter()
+                .map(|c| summary.and_then(|s| t2_ci(s, m, task, split, c)))
+                .collect();
+            rows.push((
+                vec![task.name().to_string(), table2_label(task, m)],
+                values,
+                intervals,
+            ));
         }
         sections.push((start, rows.len()));
     }
     (rows, sections)
 }
 
-fn table2_section(md: &mut String, t2: &Table2) {
+fn table2_section(md: &mut String, t2: &Table2, summary: &Summary) {
     let _ = writeln!(md, "## Table II: goal-conditional success rate\n");
     let _ = writeln!(
         md,
@@ -237,7 +365,7 @@ fn table2_section(md: &mut String, t2: &Table2) {
         let columns = ordered_columns(&ours, true);
         let mut head = vec!["task".to_string(), "method".to_string()];
         head.extend(columns.iter().cloned());
-        let (rows, sections) = table2_rows(t2, &methods, split, &columns);
+        let (rows, sections) = table2_rows(t2, Some(summary), &methods, split, &columns);
         push_table(md, &head, &rows, &sections);
 
         let mut paper_names = ours.clone();
@@ -250,7 +378,7 @@ fn table2_section(md: &mut String, t2: &Table2) {
         let columns = ordered_columns(&paper_names, true);
         let mut head = vec!["paper task".to_string(), "method".to_string()];
         head.extend(columns.iter().cloned());
-        let (rows, sections) = table2_rows(&paper_t2, &paper_methods, split, &columns);
+        let (rows, sections) = table2_rows(&paper_t2, None, &paper_methods, split, &columns);
         push_table(md, &head, &rows, &sections);
     }
 }
@@ -261,25 +389,147 @@ fn ratio(t: &Table1, split: Split) -> Option<f64> {
     (random > 0.0).then(|| actaim / random)
 }
 
-fn ratio_section(md: &mut String, t1: &Table1) {
+fn ratio_cell(summary: &Summary, name: &str, split: Split, column: &str) -> String {
+    summary
+        .ratios
+        .get(name)
+        .and_then(|s| s.get(split.name()))
+        .and_then(|c| c.get(column))
+        .map_or("-".to_string(), |e| {
+            format!("{:.2} [{:.2}, {:.2}]", e.value, e.lo, e.hi)
+        })
+}
+
+fn ratio_section(md: &mut String, summary: &Summary) {
     let _ = writeln!(md, "## ActAIM vs random interaction\n");
     let _ = writeln!(
         md,
-        "Ratio of ActAIM's average ssr to random interaction's, per split (the paper: 3.99, 3.05, 2.35).\n"
+        "Ratio of ActAIM's average ssr to random interaction's, per split, with its 95 % bootstrap interval (the paper: 3.99, 3.05, 2.35). `avg`: our categories of the split; `avg_paper6`: the paper's six seen columns.\n"
     );
-    let _ = writeln!(md, "| split | ours | paper |");
-    let _ = writeln!(md, "|---|---:|---:|");
+    let _ = writeln!(md, "| split | ours (avg) | ours (avg_paper6) | paper |");
+    let _ = writeln!(md, "|---|---:|---:|---:|");
     let paper_t1 = paper::paper_table1();
     for (i, split) in TEST_SPLITS.into_iter().enumerate() {
-        let ours = ratio(t1, split).map_or("-".to_string(), |r| format!("{r:.2}"));
         let theirs = paper::SSR_RATIO_ACTAIM_RANDOM
             .get(i)
             .copied()
             .or_else(|| ratio(&paper_t1, split))
             .map_or("-".to_string(), |r| format!("{r:.2}"));
-        let _ = writeln!(md, "| {} | {ours} | {theirs} |", split_title(split));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {theirs} |",
+            split_title(split),
+            ratio_cell(summary, "actaim/random ssr", split, AVG),
+            ratio_cell(summary, "actaim/random ssr", split, AVG_PAPER),
+        );
     }
     md.push('\n');
+}
+
+/// The averages of every method under both definitions, with intervals.
+fn headline_section(md: &mut String, summary: &Summary) {
+    if summary.table1.is_empty() {
+        return;
+    }
+    let _ = writeln!(md, "## Averages with 95 % intervals\n");
+    if let Some(b) = summary.bootstrap {
+        let _ = writeln!(
+            md,
+            "Percent; [2.5th, 97.5th] percentiles of {} bootstrap replicates (seed {}) over observations, resampled within each category, all methods on the same draws. `avg`: the split's categories; `avg_paper6`: the paper's six seen columns (faucet, table, cabinet, door, window, fridge). Feasible modes: eta and H count the modes feasible from the observation's state; total modes: every mode of the object, as the paper writes \"total GT modes\".\n",
+            b.replicates, b.seed
+        );
+    }
+    for split in TEST_SPLITS {
+        let _ = writeln!(md, "#### {}\n", split_title(split));
+        let _ = writeln!(md, "| definition | column | method | ssr | eta | H |");
+        let _ = writeln!(md, "|---|---|---|---:|---:|---:|");
+        for def in ModesDefinition::ALL {
+            let Some(methods) = summary.table1.get(def.name()) else {
+                continue;
+            };
+            for column in [AVG, AVG_PAPER] {
+                for method in ordered_methods(&TABLE1_ROWS, methods.keys()) {
+                    let Some(metrics) = methods.get(&method).and_then(|m| m.get(split.name()))
+                    else {
+                        continue;
+                    };
+                    let cells: Vec<String> = METRIC_NAMES
+                        .iter()
+                        .map(|k| {
+                            metrics
+                                .get(*k)
+                                .and_then(|c| c.get(column))
+                                .map_or("-".into(), |e| pct_ci(e.value, Some((e.lo, e.hi)), false))
+                        })
+                        .collect();
+                    if cells.iter().all(|c| c == "-") {
+                        continue;
+                    }
+                    let _ = writeln!(
+                        md,
+                        "| {} | {column} | {method} | {} |",
+                        def.name().replace('_', " "),
+                        cells.join(" | ")
+                    );
+                }
+            }
+        }
+        md.push('\n');
+    }
+    let _ = writeln!(
+        md,
+        "Table II averages under both success definitions: `mode` (the goal's DoF moved most, the goal's way, by >= 10 % of its range) and `strict` (the goal's DoF moved the goal's way by at least half of the goal's change, no other DoF moved >= 10 % of its range).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| definition | task | method | unseen states | unseen instances | unseen categories |"
+    );
+    let _ = writeln!(md, "|---|---|---|---:|---:|---:|");
+    for def in crate::summary::GOAL_DEFINITIONS {
+        let Some(methods) = summary.table2.get(def) else {
+            continue;
+        };
+        for task in GoalTask::ALL {
+            for method in ordered_methods(&TABLE2_ROWS, methods.keys()) {
+                let cells: Vec<String> = TEST_SPLITS
+                    .iter()
+                    .map(|split| {
+                        methods
+                            .get(&method)
+                            .and_then(|t| t.get(task.name()))
+                            .and_then(|s| s.get(split.name()))
+                            .and_then(|c| c.get(AVG))
+                            .map_or("-".into(), |e| pct_ci(e.value, Some((e.lo, e.hi)), false))
+                    })
+                    .collect();
+                let _ = writeln!(
+                    md,
+                    "| {def} | {} | {} | {} |",
+                    task.name(),
+                    table2_label(task, &method),
+                    cells.join(" | ")
+                );
+            }
+        }
+    }
+    md.push('\n');
+    let names: Vec<&String> = summary.ratios.keys().collect();
+    if !names.is_empty() {
+        let _ = writeln!(md, "Ratios of averages (`avg` column):\n");
+        let _ = writeln!(
+            md,
+            "| ratio | unseen states | unseen instances | unseen categories |"
+        );
+        let _ = writeln!(md, "|---|---:|---:|---:|");
+        for name in names {
+            let cells: Vec<String> = TEST_SPLITS
+                .iter()
+                .map(|split| ratio_cell(summary, name, *split, AVG))
+                .collect();
+            let _ = writeln!(md, "| {name} | {} |", cells.join(" | "));
+        }
+        md.push('\n');
+    }
 }
 
 fn figures_section(md: &mut String, figs: &Figures) {

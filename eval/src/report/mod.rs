@@ -3,11 +3,12 @@
 //! the run was made) and PNG figures under `figures/`.
 
 use crate::error::{Error, Result, io};
-use crate::metrics::{self, AVG, METRIC_NAMES, Table1, Table2};
+use crate::metrics::{self, AVG, METRIC_NAMES, ModesDefinition, Table1, Table2};
 use crate::outcome::{
     CollectionStats, GoalOutcomes, GoalTask, ObservationOutcomes, PointScores, TEST_SPLITS,
 };
 use crate::paper;
+use crate::summary::{AVG_PAPER, BootstrapConfig, RoundSummary, Summary, summarize};
 use actaim_objects::{Category, Split};
 use actaim_plots::{HeatmapOptions, LineOptions, Series};
 use std::collections::BTreeSet;
@@ -44,10 +45,34 @@ pub struct ReportInputs {
     pub stages: Vec<(String, f64)>,
     /// The machine it ran on, e.g. "2-core Xeon VM".
     pub machine: String,
+    /// The trained models: digests and training budgets.
+    pub models: Vec<ModelInfo>,
     /// Proposals per observation.
     pub proposals: usize,
     /// The evaluation's seed.
     pub seed: u64,
+}
+
+/// A trained model, as the report names it.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ModelInfo {
+    /// Its run folder's name (`actaim`, `where2act`, ...).
+    pub name: String,
+    /// SHA-256 of its weights now.
+    pub sha256: String,
+    /// SHA-256 of the weights the outcomes were made with (None: not
+    /// evaluated).
+    pub evaluated: Option<String>,
+    /// Epochs trained.
+    pub epochs: u32,
+    /// Training samples presented, over all epochs.
+    pub samples: u64,
+    /// Optimizer steps.
+    pub steps: i64,
+    /// Samples per batch.
+    pub batch_size: usize,
+    /// Adam's learning rate (constant).
+    pub lr: f64,
 }
 
 /// The files [`write_report`] wrote.
@@ -66,23 +91,43 @@ pub struct ReportFiles {
 /// atomically (a temporary file in `dir`, then renamed).
 ///
 /// metrics.json holds `table1` ([`metrics::table1`]), `table2`
-/// ([`metrics::table2`]), `collection`, `proposals`, `seed`, `stages`
-/// (name -> seconds), `run_name` and `machine`.
+/// ([`metrics::table2`]), `intervals` ([`summarize`], seeded by the run's
+/// seed), `models` (digests and budgets), `collection`,
+/// `collection_rounds`, `proposals`, `seed` and `machine`: numbers only,
+/// no timings or folder names, so that two runs with the same seed give
+/// the same file byte for byte (stage times are in report.md and
+/// stages.json).
 pub fn write_report(dir: &Path, inputs: &ReportInputs) -> Result<ReportFiles> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let t1 = metrics::table1(&inputs.table1_outcomes);
     let t2 = metrics::table2(&inputs.table2_outcomes);
+    let summary = summarize(
+        &inputs.table1_outcomes,
+        &inputs.table2_outcomes,
+        &BootstrapConfig {
+            seed: inputs.seed,
+            ..BootstrapConfig::default()
+        },
+    );
+
+    let rounds = crate::summary::rounds(
+        &inputs.collection,
+        &BootstrapConfig {
+            seed: inputs.seed,
+            ..BootstrapConfig::default()
+        },
+    );
 
     let metrics_path = dir.join("metrics.json");
-    let json = metrics_json(inputs, &t1, &t2)?;
+    let json = metrics_json(inputs, &t1, &t2, &summary, &rounds)?;
     write_atomic(&metrics_path, json.as_bytes())?;
 
     let figures_dir = dir.join("figures");
     std::fs::create_dir_all(&figures_dir).map_err(io(&figures_dir))?;
-    let figs = figures(&figures_dir, inputs, &t1, &t2)?;
+    let figs = figures(&figures_dir, inputs, &t1, &t2, &rounds)?;
 
     let report_path = dir.join("report.md");
-    let md = markdown(inputs, &t1, &t2, &figs);
+    let md = markdown(inputs, &t1, &t2, &summary, &rounds, &figs);
     write_atomic(&report_path, md.as_bytes())?;
 
     Ok(ReportFiles {
@@ -93,22 +138,24 @@ pub fn write_report(dir: &Path, inputs: &ReportInputs) -> Result<ReportFiles> {
 }
 
 /// The content of metrics.json.
-fn metrics_json(inputs: &ReportInputs, t1: &Table1, t2: &Table2) -> Result<String> {
+fn metrics_json(
+    inputs: &ReportInputs,
+    t1: &Table1,
+    t2: &Table2,
+    summary: &Summary,
+    rounds: &[RoundSummary],
+) -> Result<String> {
     let json_err = |e: serde_json::Error| Error::Config(format!("metrics.json: {e}"));
-    let mut stages = serde_json::Map::new();
-    for (name, seconds) in &inputs.stages {
-        let total = stages.get(name).and_then(|v| v.as_f64()).unwrap_or(0.0) + seconds;
-        stages.insert(name.clone(), serde_json::json!(total));
-    }
     let value = serde_json::json!({
-        "run_name": inputs.run_name,
         "machine": inputs.machine,
         "table1": serde_json::to_value(t1).map_err(json_err)?,
         "table2": serde_json::to_value(t2).map_err(json_err)?,
+        "intervals": serde_json::to_value(summary).map_err(json_err)?,
+        "models": serde_json::to_value(&inputs.models).map_err(json_err)?,
         "collection": serde_json::to_value(&inputs.collection).map_err(json_err)?,
+        "collection_rounds": serde_json::to_value(rounds).map_err(json_err)?,
         "proposals": inputs.proposals,
         "seed": inputs.seed,
-        "stages": stages,
     });
     let mut s = serde_json::to_string_pretty(&value).map_err(json_err)?;
     s.push('\n');
@@ -255,8 +302,22 @@ fn pct(v: f64) -> String {
     format!("{:.1}", v * 100.0 + 0.0)
 }
 
-/// One row of a markdown table: its label cells and its values (fractions).
-type TableRow = (Vec<String>, Vec<Option<f64>>);
+/// One row of a markdown table: its label cells, its values (fractions)
+/// and their intervals where known.
+type TableRow = (Vec<String>, Vec<Option<f64>>, Vec<Option<(f64, f64)>>);
+
+/// A fraction as percent, with its interval when there is one.
+fn pct_ci(v: f64, ci: Option<(f64, f64)>, bold: bool) -> String {
+    let value = if bold {
+        format!("**{}**", pct(v))
+    } else {
+        pct(v)
+    };
+    match ci {
+        Some((lo, hi)) => format!("{value} [{}, {}]", pct(lo), pct(hi)),
+        None => value,
+    }
+}
 
 /// Appends a markdown table: `head` columns, then `rows` of (labels, values)
 /// with values in percent, the best of each value column in bold within each
@@ -285,7 +346,7 @@ fn push_table(md: &mut String, head: &[String], rows: &[TableRow], sections: &[(
                 .collect()
         })
         .collect();
-    for (i, (label, values)) in rows.iter().enumerate() {
+    for (i, (label, values, intervals)) in rows.iter().enumerate() {
         let section = sections
             .iter()
             .position(|&(start, end)| (start..end).contains(&i));
@@ -295,11 +356,7 @@ fn push_table(md: &mut String, head: &[String], rows: &[TableRow], sections: &[(
                 None => "-".to_string(),
                 Some(v) => {
                     let is_best = section.and_then(|s| best[s][c]).is_some_and(|b| *v == b);
-                    if is_best {
-                        format!("**{}**", pct(*v))
-                    } else {
-                        pct(*v)
-                    }
+                    pct_ci(*v, intervals.get(c).copied().flatten(), is_best)
                 }
             });
         }
