@@ -72,6 +72,8 @@ impl Default for BootstrapConfig {
 
 /// column -> Estimate.
 pub type Columns = BTreeMap<String, Estimate>;
+/// Four levels of names above [`Columns`] (see [`Summary`]'s fields).
+pub type Nested4 = BTreeMap<String, BTreeMap<String, BTreeMap<String, BTreeMap<String, Columns>>>>;
 
 /// Everything with intervals (metrics.json's `intervals`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -80,10 +82,10 @@ pub struct Summary {
     pub bootstrap: Option<BootstrapConfig>,
     /// Table I: definition (`feasible_modes` | `total_modes`) -> method ->
     /// split -> metric -> column -> estimate.
-    pub table1: BTreeMap<String, BTreeMap<String, BTreeMap<String, BTreeMap<String, Columns>>>>,
+    pub table1: Nested4,
     /// Table II: success definition (`mode` | `strict`) -> method -> task
     /// -> split -> column -> estimate.
-    pub table2: BTreeMap<String, BTreeMap<String, BTreeMap<String, BTreeMap<String, Columns>>>>,
+    pub table2: Nested4,
     /// Ratios of averages: name (e.g. `actaim/random ssr`, `inc_dof
     /// actaim/where2act strict`) -> split -> column ([`AVG`],
     /// [`AVG_PAPER`]) -> estimate. Left out where the denominator is 0.
@@ -661,10 +663,8 @@ mod tests {
         }
         let r = rounds(&stats, &BootstrapConfig::default());
         assert_eq!(r.len(), 2);
-        assert_eq!(
-            (r[0].success_rate.value, r[1].success_rate.value),
-            (0.4, 0.6)
-        );
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(close(r[0].success_rate.value, 0.4) && close(r[1].success_rate.value, 0.6));
         assert_eq!(
             (r[0].distinct_modes.value, r[1].distinct_modes.value),
             (1.0, 2.0)
