@@ -122,16 +122,9 @@ struct Observed {
     gt_modes: Vec<Mode>,
 }
 
-fn stable_hash(text: &str) -> u64 {
-    // FNV-1a: stable across runs and platforms, unlike std's hasher.
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
-    })
-}
-
 fn rng_for(seed: u64, key: &ObservationKey, what: &str) -> ChaCha8Rng {
     let id = format!("{}/s{}/v{}/{what}", key.object, key.state, key.view);
-    ChaCha8Rng::seed_from_u64(seed ^ stable_hash(&id))
+    ChaCha8Rng::seed_from_u64(seed ^ actaim_objects::stable_hash(&id))
 }
 
 fn observe_key(key: &ObservationKey, config: &EvalConfig) -> Result<Observed> {

@@ -174,7 +174,7 @@ fn bootstrap(
     for item in items {
         strata.entry(item.category).or_default().push(item);
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ stable_hash(salt));
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ actaim_objects::stable_hash(salt));
     let replicates = (0..config.replicates)
         .map(|_| {
             let mut drawn = Vec::with_capacity(items.len());
@@ -187,13 +187,6 @@ fn bootstrap(
         })
         .collect();
     (point, replicates)
-}
-
-fn stable_hash(text: &str) -> u64 {
-    // FNV-1a: stable across runs and platforms.
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
-    })
 }
 
 /// The 2.5th and 97.5th percentiles of `xs` (NaN dropped).
@@ -446,8 +439,9 @@ pub fn rounds(
     for (round, tasks) in by_round {
         // Per task: success rate, distinct modes, coverage, entropy.
         let rows: Vec<[f64; 4]> = tasks.iter().map(|t| task_round_values(t)).collect();
-        let mut rng =
-            ChaCha8Rng::seed_from_u64(config.seed ^ stable_hash(&format!("round/{round}")));
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            config.seed ^ actaim_objects::stable_hash(&format!("round/{round}")),
+        );
         let n = rows.len();
         let mean = |idx: &mut dyn Iterator<Item = usize>, k: usize| {
             let (mut sum, mut count) = (0.0, 0usize);

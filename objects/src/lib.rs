@@ -35,3 +35,12 @@ pub use modes::{Direction, Mode};
 pub use spec::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
 pub use split::Split;
 pub use urdf_import::UrdfObject;
+
+/// FNV-1a of `text`: stable across runs, machines and Rust versions (unlike
+/// std's hasher), so seeds derived from names (tasks, observations,
+/// bootstrap strata) stay the same.
+pub fn stable_hash(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}

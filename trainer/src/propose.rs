@@ -21,8 +21,9 @@ pub const TOP_FRACTION: f64 = 0.05;
 
 /// Rows of (point, z) pairs scored at once: bounds memory, and keeps each
 /// layer's activations (rows x 64 floats, 2 MB) in the cache between
-/// layers (the evaluation's proposals took 38-41 s on 42 observations at
-/// 8,192 rows, 46 s at 65,536, 42 s at 2,048; 2 cores, AMD EPYC).
+/// layers. On 42 observations (2 cores, AMD EPYC) the evaluation's
+/// proposals took 46 s at 65,536 rows and 42 s at 2,048; 8,192 took 38-41 s
+/// in runs with twice the goal proposals (a rough comparison).
 const CHUNK_ROWS: i64 = 8_192;
 
 /// One observation's tensors and per-point features, computed once.

@@ -427,42 +427,43 @@ impl CodeCache {
     /// The codes before `[B, code]` and after `[B, code]` of `batch`.
     fn codes(&mut self, encoder: &Encoder, batch: &Batch, inputs: &Inputs) -> (Tensor, Tensor) {
         tch::no_grad(|| {
-            let missing: Vec<i64> = (0..batch.len())
-                .filter(|&i| !self.after.contains_key(&batch.action_ids[i]))
-                .map(|i| i as i64)
-                .collect();
-            if !missing.is_empty() {
-                let idx = Tensor::from_slice(&missing).to_device(inputs.depth_after.device());
-                let codes = encoder.forward(&inputs.depth_after.index_select(0, &idx));
-                for (row, &i) in missing.iter().enumerate() {
-                    let code = codes.get(row as i64);
-                    self.after.insert(batch.action_ids[i as usize], code);
-                }
-            }
-            let new_tasks: Vec<i64> = (0..batch.tasks.len())
-                .filter(|&t| !self.before.contains_key(&batch.tasks[t].task_id))
-                .map(|t| t as i64)
-                .collect();
-            if !new_tasks.is_empty() {
-                let idx = Tensor::from_slice(&new_tasks).to_device(inputs.depth_before.device());
-                let codes = encoder.forward(&inputs.depth_before.index_select(0, &idx));
-                for (row, &t) in new_tasks.iter().enumerate() {
-                    let code = codes.get(row as i64);
-                    self.before
-                        .insert(batch.tasks[t as usize].task_id.clone(), code);
-                }
-            }
+            encode_missing(
+                &mut self.after,
+                &batch.action_ids,
+                &inputs.depth_after,
+                encoder,
+            );
+            let tasks: Vec<String> = batch.tasks.iter().map(|t| t.task_id.clone()).collect();
+            encode_missing(&mut self.before, &tasks, &inputs.depth_before, encoder);
             let after: Vec<&Tensor> = batch.action_ids.iter().map(|id| &self.after[id]).collect();
-            let before: Vec<&Tensor> = batch
-                .tasks
-                .iter()
-                .map(|t| &self.before[&t.task_id])
-                .collect();
+            let before: Vec<&Tensor> = tasks.iter().map(|t| &self.before[t]).collect();
             (
                 Tensor::stack(&before, 0).index_select(0, &inputs.task_index),
                 Tensor::stack(&after, 0),
             )
         })
+    }
+}
+
+/// Encodes the images (rows of `images`, one per key) whose key `cache`
+/// lacks, in one forward pass, and keeps each code under its key.
+fn encode_missing<K: Clone + Eq + std::hash::Hash>(
+    cache: &mut std::collections::HashMap<K, Tensor>,
+    keys: &[K],
+    images: &Tensor,
+    encoder: &Encoder,
+) {
+    let missing: Vec<i64> = (0..keys.len())
+        .filter(|&i| !cache.contains_key(&keys[i]))
+        .map(|i| i as i64)
+        .collect();
+    if missing.is_empty() {
+        return;
+    }
+    let idx = Tensor::from_slice(&missing).to_device(images.device());
+    let codes = encoder.forward(&images.index_select(0, &idx));
+    for (row, &i) in missing.iter().enumerate() {
+        cache.insert(keys[i as usize].clone(), codes.get(row as i64));
     }
 }
 

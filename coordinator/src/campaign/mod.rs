@@ -143,10 +143,8 @@ pub struct Campaign {
 }
 
 fn stable_task_hash(id: &str) -> u64 {
-    // FNV-1a: stable across runs and machines (seeds derive from it).
-    id.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+    // Seeds derive from it: stable across runs and machines.
+    actaim_objects::stable_hash(id)
 }
 
 fn decode_all<K: Clone + Ord, V: serde::de::DeserializeOwned>(
