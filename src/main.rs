@@ -7,7 +7,29 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Re-executes this binary once with glibc's allocator tuned for libtorch
+/// ([`actaim_trainer::device::MALLOC_TUNABLES`]: glibc reads them only at
+/// start-up). Not when `GLIBC_TUNABLES` is set already (the user's choice,
+/// or this re-execution); if the exec fails, runs on as it is.
+#[cfg(all(feature = "torch", target_os = "linux", target_env = "gnu"))]
+fn with_malloc_tunables() {
+    use std::os::unix::process::CommandExt;
+    if std::env::var_os("GLIBC_TUNABLES").is_some() {
+        return;
+    }
+    let Ok(exe) = std::env::current_exe() else {
+        return;
+    };
+    // Returns only if the exec failed.
+    let _ = std::process::Command::new(exe)
+        .args(std::env::args_os().skip(1))
+        .env("GLIBC_TUNABLES", actaim_trainer::device::MALLOC_TUNABLES)
+        .exec();
+}
+
 fn main() -> ExitCode {
+    #[cfg(all(feature = "torch", target_os = "linux", target_env = "gnu"))]
+    with_malloc_tunables();
     #[cfg(not(feature = "torch"))]
     if let Some(sub) = std::env::args().nth(1)
         && cli::NEED_TORCH.contains(&sub.as_str())

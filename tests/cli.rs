@@ -332,6 +332,25 @@ fn the_main_job_refuses_a_campaign_without_bootstrap_and_bad_eval_settings() {
     assert!(e.contains("actaim eval"), "{e}");
     let e = fails(&["eval", "--run", out.to_str().unwrap(), "--proposals", "0"]);
     assert!(e.contains("proposals"), "{e}");
+    let e = fails(&[
+        "eval",
+        "--run",
+        out.to_str().unwrap(),
+        "--top-fraction",
+        "NaN",
+    ]);
+    assert!(e.contains("top fraction"), "{e}");
+    let e = fails(&[
+        "eval",
+        "--run",
+        out.to_str().unwrap(),
+        "--latent-scale",
+        "0",
+    ]);
+    assert!(e.contains("latent scale"), "{e}");
+    // No trained model to tune.
+    let e = fails(&["tune", "--run", out.to_str().unwrap()]);
+    assert!(e.contains("train it first"), "{e}");
 }
 
 #[test]
@@ -385,4 +404,53 @@ fn cluster_drain_stops_a_process_and_waits_for_it() {
     let out = ok(&["cluster", "drain", "--pid", &pid, "--timeout-s", "10"]);
     assert!(out.contains("stopped"), "{out}");
     assert!(!reaper.join().unwrap().success(), "SIGTERM ended it");
+}
+
+/// The environment a running `actaim` process ended up with.
+#[cfg(all(feature = "torch", target_os = "linux", target_env = "gnu"))]
+fn environ_of(env: Option<&str>) -> String {
+    let mut c = Command::new(common::BIN);
+    // A worker with nobody to talk to retries (for minutes): it stays up
+    // long enough to be looked at.
+    c.args([
+        "worker",
+        "--coordinator",
+        "http://127.0.0.1:9",
+        "--name",
+        "env",
+    ])
+    .env("ACTAIM_TOKEN", "secret")
+    .env_remove("GLIBC_TUNABLES")
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::null());
+    if let Some(v) = env {
+        c.env("GLIBC_TUNABLES", v);
+    }
+    let mut child = common::Proc(c.spawn().unwrap());
+    let path = format!("/proc/{}/environ", child.0.id());
+    let start = std::time::Instant::now();
+    loop {
+        let text = String::from_utf8_lossy(&std::fs::read(&path).unwrap_or_default()).into_owned();
+        // The re-executed image's environment, once it is there.
+        if text.contains("GLIBC_TUNABLES") || start.elapsed() > std::time::Duration::from_secs(10) {
+            let _ = child.0.kill();
+            return text;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+#[cfg(all(feature = "torch", target_os = "linux", target_env = "gnu"))]
+#[test]
+fn the_binary_runs_with_the_allocator_tuned_for_libtorch_unless_told_otherwise() {
+    // The default build re-executes itself with glibc's tunables set.
+    let tuned = environ_of(None);
+    assert!(
+        tuned.contains("GLIBC_TUNABLES=glibc.malloc.mmap_threshold=33554432"),
+        "{tuned}"
+    );
+    assert!(tuned.contains("glibc.malloc.hugetlb=1"), "{tuned}");
+    // A user's own setting wins (an empty one turns the tuning off).
+    let own = environ_of(Some(""));
+    assert!(!own.contains("mmap_threshold"), "{own}");
 }

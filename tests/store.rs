@@ -256,6 +256,20 @@ fn the_same_collection_to_a_folder_and_to_s3_gives_the_same_interactions() {
     );
 }
 
+/// SMALL, big enough that the outage falls mid-campaign even when the
+/// second worker is slow to start: SMALL's 64 actions were once all done
+/// before the store went down, and the worker that found nothing left
+/// exited.
+fn outage_campaign() -> String {
+    let c = SMALL
+        .replace("rounds = 2", "rounds = 3")
+        .replace("actions_per_round = 8", "actions_per_round = 96");
+    assert!(c.contains("rounds = 3") && c.contains("= 96"), "{c}");
+    c
+}
+
+const OUTAGE_TOTAL: usize = 2 * 2 * 3 * 96;
+
 #[test]
 fn an_s3_outage_mid_campaign_is_waited_out_and_nothing_is_lost_or_doubled() {
     let dir = tempfile::tempdir().unwrap();
@@ -263,11 +277,17 @@ fn an_s3_outage_mid_campaign_is_waited_out_and_nothing_is_lost_or_doubled() {
     s3.create_bucket("outage").unwrap();
     let env = s3.env();
     let store = "s3://outage/c";
-    let c = campaign(dir.path(), SMALL);
+    let c = campaign(dir.path(), &outage_campaign());
     let enc = encoder_file(dir.path());
     let (coord, port) = start_coordinator(&c, &dir.path().join("data"), &enc);
-    let mut w1 = start_worker_to(port, store, "a", &env);
-    let mut w2 = start_worker_to(port, store, "b", &env);
+    let log = |name: &str| {
+        let path = dir.path().join(format!("worker-{name}.log"));
+        (Stdio::from(std::fs::File::create(&path).unwrap()), path)
+    };
+    let (log_a, path_a) = log("a");
+    let (log_b, path_b) = log("b");
+    let mut w1 = common::start_worker_logged(port, store, "a", &env, log_a);
+    let mut w2 = common::start_worker_logged(port, store, "b", &env, log_b);
     let start = Instant::now();
     // Both workers past their start-up check (which refuses a store that
     // is down), and some shards in.
@@ -276,16 +296,26 @@ fn an_s3_outage_mid_campaign_is_waited_out_and_nothing_is_lost_or_doubled() {
         std::thread::sleep(Duration::from_millis(20));
     }
     s3.stop();
+    let at_outage = coordinator_status(port);
+    assert!(
+        at_outage.actions_completed < at_outage.actions_total,
+        "the campaign finished before the outage began ({} of {} actions): it tests nothing",
+        at_outage.actions_completed,
+        at_outage.actions_total
+    );
     std::thread::sleep(Duration::from_secs(30));
     // The workers waited: nobody gave up or finished without the store.
-    assert!(
-        w1.0.try_wait().unwrap().is_none(),
-        "worker a exited during the outage"
-    );
-    assert!(
-        w2.0.try_wait().unwrap().is_none(),
-        "worker b exited during the outage"
-    );
+    for (w, name, path) in [(&mut w1, "a", &path_a), (&mut w2, "b", &path_b)] {
+        if let Some(status) = w.0.try_wait().unwrap() {
+            panic!(
+                "worker {name} exited ({status}) during the outage, which began at {} of {} \
+                 actions; its log:\n{}",
+                at_outage.actions_completed,
+                at_outage.actions_total,
+                std::fs::read_to_string(path).unwrap_or_default()
+            );
+        }
+    }
     s3.resume().unwrap();
     assert!(wait(&mut w1, Duration::from_secs(240)).success());
     assert!(wait(&mut w2, Duration::from_secs(240)).success());
@@ -293,10 +323,10 @@ fn an_s3_outage_mid_campaign_is_waited_out_and_nothing_is_lost_or_doubled() {
     // Every committed shard is there, decodes and checks out.
     assert_exactly_once(
         &coordinator_counts(port, &opts),
-        SMALL_TOTAL,
+        OUTAGE_TOTAL,
         "coordinator list",
     );
-    assert_exactly_once(&store_counts(store, &opts), SMALL_TOTAL, "bucket listing");
+    assert_exactly_once(&store_counts(store, &opts), OUTAGE_TOTAL, "bucket listing");
     drop(coord);
 }
 

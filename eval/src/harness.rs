@@ -15,6 +15,7 @@ use actaim_sim::{
     render_view,
 };
 use actaim_trainer::data::TaskData;
+use actaim_trainer::propose::ProposalSettings;
 use actaim_trainer::train::LoadedModel;
 use actaim_trainer::where2act::Primitive;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -52,6 +53,13 @@ pub struct EvalConfig {
     pub sim: SimConfig,
     /// Camera, TSDF, point cloud (the campaign's).
     pub observe: ObserveConfig,
+    /// How ActAIM's (and its ablation's and goal model's) proposals are
+    /// drawn (chosen on the validation split).
+    pub proposal: ProposalSettings,
+    /// How the Where2Act-style baseline's are (its own choice on the
+    /// validation split; its latents are its primitives' codes, so only
+    /// the top fraction applies).
+    pub where2act_proposal: ProposalSettings,
 }
 
 impl Default for EvalConfig {
@@ -65,6 +73,8 @@ impl Default for EvalConfig {
             heatmaps: 4,
             sim: SimConfig::default(),
             observe: ObserveConfig::default(),
+            proposal: ProposalSettings::default(),
+            where2act_proposal: ProposalSettings::where2act(),
         }
     }
 }
@@ -80,6 +90,9 @@ pub struct Models {
     pub where2act: Option<LoadedModel>,
     /// ActAIM fine-tuned for goals (Table II).
     pub goal: Option<LoadedModel>,
+    /// Leaves the random baseline out (its outcomes do not depend on the
+    /// proposal settings, so a sweep over them scores it once).
+    pub without_random: bool,
 }
 
 /// Everything the harness measured.
@@ -256,13 +269,14 @@ fn primitive_proposals(
     model: &LoadedModel,
     prepared: &actaim_trainer::propose::Prepared,
     primitives: &[(Primitive, usize)],
+    top_fraction: f64,
     rng: &mut ChaCha8Rng,
 ) -> Vec<[f32; 10]> {
     let device = model.device();
     let mut out = Vec::new();
     for &(p, n) in primitives {
         if n > 0 {
-            out.extend(model.propose(prepared, &p.code(n as i64, device), rng));
+            out.extend(model.propose(prepared, &p.code(n as i64, device), top_fraction, rng));
         }
     }
     out
@@ -279,13 +293,31 @@ fn pad_failures(mut outcomes: Vec<Option<Mode>>, n: usize) -> Vec<Option<Mode>> 
 /// # Errors
 /// If an object cannot be built or simulated, or a model fails.
 pub fn evaluate(models: &Models, config: &EvalConfig) -> Result<EvalResults> {
-    if config.proposals == 0 {
-        return Err(Error::Config("proposals must be at least 1".into()));
-    }
     let keys: Vec<ObservationKey> = TEST_SPLITS
         .iter()
         .flat_map(|&s| test_observations(s, &config.selection))
         .collect();
+    evaluate_on(models, config, &keys)
+}
+
+/// Runs the evaluation on `keys` (the validation split's observations, in
+/// `actaim tune`; the test splits' in [`evaluate`]).
+///
+/// # Errors
+/// As [`evaluate`]; bad proposal settings too.
+pub fn evaluate_on(
+    models: &Models,
+    config: &EvalConfig,
+    keys: &[ObservationKey],
+) -> Result<EvalResults> {
+    if config.proposals == 0 {
+        return Err(Error::Config("proposals must be at least 1".into()));
+    }
+    config.proposal.check().map_err(Error::Config)?;
+    config
+        .where2act_proposal
+        .check()
+        .map_err(|e| Error::Config(format!("where2act: {e}")))?;
     let heat_every = keys
         .len()
         .checked_div(config.heatmaps)
@@ -349,13 +381,16 @@ fn evaluate_one(
     timings: &mut Timings,
 ) -> Result<OneResult> {
     let n = config.proposals;
+    let settings = config.proposal;
     let start = std::time::Instant::now();
     // Table I: every method's proposals, then all simulated together.
     let mut proposals: Vec<(&str, Vec<[f32; 10]>)> = Vec::new();
-    proposals.push((
-        "random",
-        random_proposals(o, n, &mut rng_for(config.seed, key, "random")),
-    ));
+    if !models.without_random {
+        proposals.push((
+            "random",
+            random_proposals(o, n, &mut rng_for(config.seed, key, "random")),
+        ));
+    }
     let mut point_scores = None;
     for (name, model) in [
         ("actaim", &models.actaim),
@@ -365,8 +400,11 @@ fn evaluate_one(
         let task = task_data(key, o, &model.encoder.description().input)?;
         let prepared = model.prepare(task);
         let mut rng = rng_for(config.seed, key, name);
-        let z = model.prior_latents(n, &mut rng);
-        proposals.push((name, model.propose(&prepared, &z, &mut rng)));
+        let z = model.prior_latents(n, settings.latent_scale, &mut rng);
+        proposals.push((
+            name,
+            model.propose(&prepared, &z, settings.top_fraction, &mut rng),
+        ));
         if heat && name == "actaim" && !prepared.is_empty() {
             point_scores = Some(heatmap(key, o, model, &prepared, &z));
         }
@@ -384,7 +422,13 @@ fn evaluate_one(
         let mut rng = rng_for(config.seed, key, "where2act");
         proposals.push((
             "where2act",
-            primitive_proposals(model, prepared, &split, &mut rng),
+            primitive_proposals(
+                model,
+                prepared,
+                &split,
+                config.where2act_proposal.top_fraction,
+                &mut rng,
+            ),
         ));
     }
     timings.propose += start.elapsed();
@@ -500,7 +544,8 @@ fn goals(
                 .map_err(|e| Error::Config(format!("goal image: {e}")))?;
             if let Some(z) = model.goal_latent(prepared, &goal_depth) {
                 let z = z.repeat([n as i64, 1]);
-                proposals.push(("actaim", model.propose(prepared, &z, &mut rng)));
+                let top = config.proposal.top_fraction;
+                proposals.push(("actaim", model.propose(prepared, &z, top, &mut rng)));
             }
         }
         if let Some((model, prepared)) = where2act {
@@ -512,7 +557,13 @@ fn goals(
             };
             proposals.push((
                 "where2act",
-                primitive_proposals(model, prepared, &[(primitive, n)], &mut rng),
+                primitive_proposals(
+                    model,
+                    prepared,
+                    &[(primitive, n)],
+                    config.where2act_proposal.top_fraction,
+                    &mut rng,
+                ),
             ));
         }
         timings.propose += start.elapsed();

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use actaim_eval::harness::{EvalConfig, EvalResults, Models, evaluate};
 use actaim_eval::report::{ModelInfo, ReportInputs, write_report};
 use actaim_trainer::device::DeviceChoice;
+use actaim_trainer::propose::ProposalSettings;
 use actaim_trainer::train::{LoadedModel, load_model};
 use anyhow::Context;
 use clap::Args;
@@ -71,6 +72,40 @@ pub struct EvalArgs {
     /// cpu, cuda or auto.
     #[arg(long, default_value = "cpu")]
     pub device: DeviceChoice,
+    #[command(flatten)]
+    pub proposal: ProposalArgs,
+}
+
+/// How the models' proposals are drawn; the defaults were chosen on the
+/// validation split (`actaim tune`; README, Evaluation).
+#[derive(Args, Debug, Clone, Copy)]
+pub struct ProposalArgs {
+    /// The share of the visible points, best Q_p first, that each of
+    /// ActAIM's proposals' point is drawn from (weighted by Q_p).
+    #[arg(long, default_value_t = ProposalSettings::default().top_fraction)]
+    pub top_fraction: f64,
+    /// The standard deviation of ActAIM's prior latents (1: the prior).
+    #[arg(long, default_value_t = ProposalSettings::default().latent_scale)]
+    pub latent_scale: f32,
+    /// The top fraction of the Where2Act-style baseline.
+    #[arg(long, default_value_t = ProposalSettings::where2act().top_fraction)]
+    pub where2act_top_fraction: f64,
+}
+
+impl ProposalArgs {
+    pub fn settings(&self) -> ProposalSettings {
+        ProposalSettings {
+            top_fraction: self.top_fraction,
+            latent_scale: self.latent_scale,
+        }
+    }
+
+    pub fn where2act_settings(&self) -> ProposalSettings {
+        ProposalSettings {
+            top_fraction: self.where2act_top_fraction,
+            ..ProposalSettings::where2act()
+        }
+    }
 }
 
 impl EvalArgs {
@@ -79,6 +114,8 @@ impl EvalArgs {
             proposals: self.proposals,
             goal_proposals: self.goal_proposals,
             seed: self.seed,
+            proposal: self.proposal.settings(),
+            where2act_proposal: self.proposal.where2act_settings(),
             ..EvalConfig::default()
         };
         c.selection.views = self.views.clone();
@@ -144,7 +181,7 @@ fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<
     out
 }
 
-fn load_if_present(path: &Path, device: DeviceChoice) -> anyhow::Result<Option<LoadedModel>> {
+pub fn load_if_present(path: &Path, device: DeviceChoice) -> anyhow::Result<Option<LoadedModel>> {
     if !path.exists() {
         tracing::warn!(checkpoint = %path.display(), "not trained; left out of the evaluation");
         return Ok(None);
@@ -162,6 +199,7 @@ pub fn eval(a: &EvalArgs) -> anyhow::Result<PathBuf> {
         actaim_pn2: load_if_present(&layout.checkpoint("actaim_pn2"), a.device)?,
         where2act: load_if_present(&layout.checkpoint("where2act"), a.device)?,
         goal: load_if_present(&layout.checkpoint("goal"), a.device)?,
+        without_random: false,
     };
     let config = a.config();
     let checkpoints = checkpoint_digests(&layout)?;

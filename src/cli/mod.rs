@@ -23,10 +23,12 @@ mod survey;
 mod train;
 #[cfg(feature = "torch")]
 mod train_campaign;
+#[cfg(feature = "torch")]
+mod tune;
 
 /// The subcommands a build without libtorch (no `torch` feature) lacks.
 #[cfg(not(feature = "torch"))]
-pub const NEED_TORCH: [&str; 4] = ["run", "train", "eval", "report"];
+pub const NEED_TORCH: [&str; 5] = ["run", "train", "eval", "report", "tune"];
 
 use clap::{Parser, Subcommand};
 
@@ -80,6 +82,10 @@ enum Command {
     /// Write a run folder's report (report.md, metrics.json, figures).
     #[cfg(feature = "torch")]
     Report(eval::ReportArgs),
+    /// Score inference settings on the validation split (training objects,
+    /// unseen views): how the defaults were chosen.
+    #[cfg(feature = "torch")]
+    Tune(tune::TuneArgs),
     /// Cluster helpers: make the shared secrets, probe the coordinator.
     #[command(subcommand)]
     Cluster(cluster::ClusterCommand),
@@ -98,6 +104,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(a) => eval::eval(&a).map(|_| ()),
         #[cfg(feature = "torch")]
         Command::Report(a) => eval::report(&a).map(|_| ()),
+        #[cfg(feature = "torch")]
+        Command::Tune(a) => tune::tune(&a).map(|_| ()),
         Command::Objects(c) => objects::run(c),
         Command::Interact(a) => interact::run(a),
         Command::Coordinator(a) => collect::coordinator(a),

@@ -71,6 +71,8 @@ struct PipelineEval {
     /// run folder runs/default.
     #[arg(long)]
     seed: Option<u64>,
+    #[command(flatten)]
+    proposal: super::eval::ProposalArgs,
 }
 
 /// Seconds spent per stage, summed over every invocation (`stages.json`).
@@ -219,6 +221,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         views: vec![2],
         seed,
         device: DeviceChoice::Cpu,
+        proposal: a.eval.proposal,
     };
     stages.time("eval", || {
         if outcomes_match(&layout, &eval_args)? {

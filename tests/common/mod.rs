@@ -174,6 +174,18 @@ pub mod seaweed;
 /// Starts a worker writing to the store at `store` (a folder or a URL),
 /// with extra environment (S3 credentials, failpoints).
 pub fn start_worker_to(port: u16, store: &str, name: &str, env: &[(&str, String)]) -> Proc {
+    start_worker_logged(port, store, name, env, Stdio::inherit())
+}
+
+/// [`start_worker_to`] with the worker's log (stderr) sent to `log`, so a
+/// test can show it when the worker did something unexpected.
+pub fn start_worker_logged(
+    port: u16,
+    store: &str,
+    name: &str,
+    env: &[(&str, String)],
+    log: Stdio,
+) -> Proc {
     let mut c = Command::new(BIN);
     c.args([
         "worker",
@@ -185,7 +197,8 @@ pub fn start_worker_to(port: u16, store: &str, name: &str, env: &[(&str, String)
     .args(["--threads", "1", "--name", name])
     .env("ACTAIM_TOKEN", "secret")
     .env("RUST_LOG", "warn")
-    .stdout(Stdio::null());
+    .stdout(Stdio::null())
+    .stderr(log);
     for (k, v) in env {
         c.env(k, v);
     }

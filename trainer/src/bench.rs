@@ -155,6 +155,7 @@ fn pytorch_ae_rate(repo_root: &Path) -> Result<f64> {
     let python = torch_python(repo_root)?;
     let script = repo_root.join("trainer/bench/autoencoder_step.py");
     let out = Command::new(&python)
+        .env("GLIBC_TUNABLES", crate::device::MALLOC_TUNABLES)
         .arg("-W")
         .arg("ignore")
         .arg(&script)

@@ -8,16 +8,73 @@
 use std::sync::Arc;
 
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 use crate::data::TaskData;
 use crate::model::{Inputs, LATENT_DIM};
 use crate::train::LoadedModel;
 
-/// The share of the visible points, best Q_p first, that a proposal's point
-/// is drawn from (weighted by Q_p): sharp enough to follow the model, broad
-/// enough that one z does not give one point only.
-pub const TOP_FRACTION: f64 = 0.05;
+/// How proposals are drawn from a trained model: inference settings, chosen
+/// on the validation split (`actaim tune`), never on the test splits.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ProposalSettings {
+    /// The share of the visible points, best Q_p first, that a proposal's
+    /// point is drawn from (weighted by Q_p): sharp enough to follow the
+    /// model, broad enough that one z does not give one point only.
+    pub top_fraction: f64,
+    /// The standard deviation of the prior's latents (the prior is
+    /// N(0, I); below 1 draws modes nearer its centre, as a CVAE's
+    /// "temperature").
+    pub latent_scale: f32,
+}
+
+/// ActAIM's settings: the best validation ssr of `actaim tune` (README,
+/// Evaluation: top fractions 0.01 to 1 and latent scales 0.5 to 1 on 36
+/// validation observations; 0.2 beat 0.05, the earlier default, by 4
+/// points; scales 0.5 and 0.75 tied, and 0.75 kept the higher eta).
+impl Default for ProposalSettings {
+    fn default() -> Self {
+        Self {
+            top_fraction: 0.2,
+            latent_scale: 0.75,
+        }
+    }
+}
+
+impl ProposalSettings {
+    /// The Where2Act-style baseline's settings, its own best validation
+    /// ssr in the same sweep (its primitives' codes are fixed, so only the
+    /// top fraction applies).
+    pub fn where2act() -> Self {
+        Self {
+            top_fraction: 0.01,
+            latent_scale: 1.0,
+        }
+    }
+
+    /// `Ok` if both settings are usable: a share in (0, 1], a finite scale
+    /// above 0.
+    ///
+    /// # Errors
+    /// A message naming the bad setting.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        if !(self.top_fraction > 0.0 && self.top_fraction <= 1.0) {
+            return Err(format!(
+                "top fraction must be in (0, 1], got {}",
+                self.top_fraction
+            ));
+        }
+        if !(self.latent_scale.is_finite() && self.latent_scale > 0.0) {
+            return Err(format!(
+                "latent scale must be finite and above 0, got {}",
+                self.latent_scale
+            ));
+        }
+        Ok(())
+    }
+}
 
 /// Rows of (point, z) pairs scored at once: bounds memory, and keeps each
 /// layer's activations (rows x 64 floats, 2 MB) in the cache between
@@ -77,11 +134,11 @@ impl LoadedModel {
         }
     }
 
-    /// `n` modes from the prior N(0, I), drawn from `rng` (deterministic
-    /// whatever libtorch's own generator did before).
-    pub fn prior_latents<R: Rng + ?Sized>(&self, n: usize, rng: &mut R) -> Tensor {
+    /// `n` modes from the prior N(0, scale^2 I), drawn from `rng`
+    /// (deterministic whatever libtorch's own generator did before).
+    pub fn prior_latents<R: Rng + ?Sized>(&self, n: usize, scale: f32, rng: &mut R) -> Tensor {
         let values: Vec<f32> = (0..n * LATENT_DIM as usize)
-            .map(|_| standard_normal(rng))
+            .map(|_| scale * standard_normal(rng))
             .collect();
         Tensor::from_slice(&values)
             .view([n as i64, LATENT_DIM])
@@ -145,13 +202,14 @@ impl LoadedModel {
     }
 
     /// One proposal per latent row of `z`: a point drawn among the
-    /// [`TOP_FRACTION`] best by Q_p (weighted by Q_p), then the policy's
+    /// `top_fraction` best by Q_p (weighted by Q_p), then the policy's
     /// (R, F) there. Actions are `(quaternion xyzw, p, F)`; none when no
     /// point is visible.
     pub fn propose<R: Rng + ?Sized>(
         &self,
         prepared: &Prepared,
         z: &Tensor,
+        top_fraction: f64,
         rng: &mut R,
     ) -> Vec<[f32; 10]> {
         if prepared.is_empty() {
@@ -161,7 +219,7 @@ impl LoadedModel {
         let scores: Vec<Vec<f32>> = Vec::<Vec<f32>>::try_from(scores).unwrap_or_default();
         let chosen: Vec<i64> = scores
             .iter()
-            .map(|row| draw_top_point(row, rng) as i64)
+            .map(|row| draw_top_point(row, top_fraction, rng) as i64)
             .collect();
         let device = self.device();
         let idx = Tensor::from_slice(&chosen).to_device(device);
@@ -204,12 +262,12 @@ fn distinct_rows(z: &Tensor) -> (Vec<i64>, Vec<i64>) {
     (distinct, of_row)
 }
 
-/// A point index drawn among the best [`TOP_FRACTION`] of `scores`,
+/// A point index drawn among the best `top_fraction` of `scores`,
 /// weighted by score.
-fn draw_top_point<R: Rng + ?Sized>(scores: &[f32], rng: &mut R) -> usize {
+fn draw_top_point<R: Rng + ?Sized>(scores: &[f32], top_fraction: f64, rng: &mut R) -> usize {
     let mut order: Vec<usize> = (0..scores.len()).collect();
     let best_first = |a: &usize, b: &usize| scores[*b].total_cmp(&scores[*a]).then(a.cmp(b));
-    let k = ((scores.len() as f64 * TOP_FRACTION).ceil() as usize).clamp(1, scores.len().max(1));
+    let k = ((scores.len() as f64 * top_fraction).ceil() as usize).clamp(1, scores.len().max(1));
     let k = k.min(order.len());
     // The best k in order (a total order: ties by index), without sorting
     // the rest.
@@ -248,9 +306,25 @@ mod tests {
         let scores: Vec<f32> = (0..100).map(|i| i as f32 / 100.0).collect();
         for _ in 0..200 {
             // Top 5 % of 100 points: indices 95..100.
-            assert!(draw_top_point(&scores, &mut rng) >= 95);
+            assert!(draw_top_point(&scores, 0.05, &mut rng) >= 95);
+            assert!(draw_top_point(&scores, 0.01, &mut rng) == 99);
         }
-        assert_eq!(draw_top_point(&[0.3], &mut rng), 0);
+        assert_eq!(draw_top_point(&[0.3], 0.05, &mut rng), 0);
+    }
+
+    #[test]
+    fn bad_settings_are_refused_with_their_name() {
+        assert!(ProposalSettings::default().check().is_ok());
+        let zero = ProposalSettings {
+            top_fraction: 0.0,
+            ..ProposalSettings::default()
+        };
+        assert!(zero.check().unwrap_err().contains("top fraction"));
+        let nan = ProposalSettings {
+            latent_scale: f32::NAN,
+            ..ProposalSettings::default()
+        };
+        assert!(nan.check().unwrap_err().contains("latent scale"));
     }
 
     #[test]
