@@ -60,13 +60,15 @@ impl ProposalSettings {
     /// # Errors
     /// A message naming the bad setting.
     pub fn check(&self) -> std::result::Result<(), String> {
-        if !(self.top_fraction > 0.0 && self.top_fraction <= 1.0) {
+        let share = self.top_fraction > 0.0 && self.top_fraction <= 1.0;
+        if !share {
             return Err(format!(
                 "top fraction must be in (0, 1], got {}",
                 self.top_fraction
             ));
         }
-        if !(self.latent_scale.is_finite() && self.latent_scale > 0.0) {
+        let scale = self.latent_scale.is_finite() && self.latent_scale > 0.0;
+        if !scale {
             return Err(format!(
                 "latent scale must be finite and above 0, got {}",
                 self.latent_scale
