@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use actaim_eval::harness::{EvalConfig, Models, evaluate_on};
-use actaim_eval::metrics::{Metrics, table1};
+use actaim_eval::metrics::{Metrics, goal_success_rate, table1};
 use actaim_eval::outcome::{GoalOutcomes, GoalTask, ObservationKey};
 use actaim_eval::testset::{TestSelection, test_observations};
 use actaim_objects::Split;
@@ -22,7 +22,7 @@ use super::eval::{RunLayout, load_if_present, write_json};
 #[derive(Args, Debug, Clone)]
 pub struct TuneArgs {
     /// Run folder: its actaim/, goal/ and where2act/ models are scored
-    /// (the settings apply to every model alike); the sweep is
+    /// (Where2Act with each row's top fraction); the sweep is
     /// written to tune/validation.json and tune/validation.md.
     #[arg(long, default_value = "runs/default")]
     pub run: PathBuf,
@@ -123,7 +123,7 @@ fn goal_rates(goals: &[GoalOutcomes], method: &str, strict: bool) -> BTreeMap<St
                 } else {
                     g.reached.clone()
                 };
-                100.0 * hits.iter().filter(|h| **h).count() as f64 / hits.len().max(1) as f64
+                100.0 * goal_success_rate(&hits)
             })
             .collect();
         let mean = rates.iter().sum::<f64>() / rates.len().max(1) as f64;
