@@ -11,7 +11,8 @@ use std::time::{Duration, Instant};
 
 use actaim_shards::ShardDir;
 use common::{
-    campaign, encoder_file, kill9, start_coordinator, start_coordinator_on, start_worker, wait,
+    campaign, encoder_file, encoder_file_with_unit, kill9, start_coordinator, start_coordinator_on,
+    start_worker, wait,
 };
 
 const SMALL: &str = r#"
@@ -42,18 +43,25 @@ fn action_counts(shards: &Path) -> BTreeMap<u64, usize> {
     counts
 }
 
-#[test]
-fn a_coordinator_and_two_workers_finish_a_campaign_exactly_once() {
-    let dir = tempfile::tempdir().unwrap();
-    let c = campaign(dir.path(), SMALL);
-    let enc = encoder_file(dir.path());
-    let (coord, port) = start_coordinator(&c, &dir.path().join("data"), &enc);
-    let shards = dir.path().join("shards");
+/// Runs the campaign `text` to its end with a coordinator (publishing
+/// `encoder`) and two workers under `dir`; returns the shard folder.
+fn collect_with_two_workers(dir: &Path, text: &str, encoder: &Path) -> std::path::PathBuf {
+    let c = campaign(dir, text);
+    let (coord, port) = start_coordinator(&c, &dir.join("data"), encoder);
+    let shards = dir.join("shards");
     let mut w1 = start_worker(port, &shards, "a");
     let mut w2 = start_worker(port, &shards, "b");
     assert!(wait(&mut w1, Duration::from_secs(120)).success());
     assert!(wait(&mut w2, Duration::from_secs(120)).success());
     drop(coord);
+    shards
+}
+
+#[test]
+fn a_coordinator_and_two_workers_finish_a_campaign_exactly_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let enc = encoder_file(dir.path());
+    let shards = collect_with_two_workers(dir.path(), SMALL, &enc);
     let counts = action_counts(&shards);
     // 4 tasks x 2 rounds x 8 actions, each exactly once.
     assert_eq!(counts.len(), 64);
@@ -86,6 +94,37 @@ fn a_coordinator_and_two_workers_finish_a_campaign_exactly_once() {
             );
         }
     }
+}
+
+/// With an encoder that carries a change unit, workers label at
+/// `relative_lambda / DoF x unit`, not at the raw `0.1 / DoF`.
+#[test]
+fn workers_threshold_labels_in_the_encoders_change_unit() {
+    let unit = 0.004;
+    let dir = tempfile::tempdir().unwrap();
+    let text = SMALL.replace("lambda = 0.001", "relative_lambda = 0.5");
+    let enc = encoder_file_with_unit(dir.path(), Some(unit));
+    let shards = collect_with_two_workers(dir.path(), &text, &enc);
+    let dir = ShardDir::open(&shards).unwrap();
+    let (mut checked, mut raw_would_miss) = (0, 0);
+    for (r, g) in dir.interactions().zip(dir.ground_truth()) {
+        let (r, g) = (r.unwrap().interaction, g.unwrap().ground_truth);
+        assert_eq!(r.action_index, g.action_index);
+        // The DoF count read from the ground truth, only to check.
+        let dof = g.positions_before.len() as f32;
+        let threshold = 0.5 / dof * unit;
+        assert_eq!(
+            r.label,
+            r.embedding_change >= threshold,
+            "{} change {} threshold {threshold}",
+            r.task_id,
+            r.embedding_change
+        );
+        checked += 1;
+        raw_would_miss += usize::from(r.label && r.embedding_change < 0.1 / dof);
+    }
+    assert_eq!(checked, 64);
+    assert!(raw_would_miss > 0, "no label depends on the unit");
 }
 
 const ADAPTIVE: &str = r#"

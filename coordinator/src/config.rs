@@ -59,11 +59,18 @@ pub struct CampaignConfig {
     /// Sampler settings: actions per round M, eps, K_max, EM.
     pub sampler: SamplerConfig,
     /// Random, unlabeled actions per task before any encoder exists; their
-    /// shards train the depth autoencoder. The trainer labels them with the
-    /// encoder it publishes when it reads them (they carry encoder version 0).
+    /// shards train the depth autoencoder and measure its change unit. They
+    /// carry no label (encoder version 0): training ActAIM skips them.
     pub bootstrap_actions_per_task: u32,
-    /// Label threshold on ||E(D1) - E(D0)||; `None`: 0.1 / DoF (public code).
+    /// An absolute label threshold on ||E(D1) - E(D0)||, in raw code
+    /// distance, for every task; `None`: `relative_lambda`.
     pub lambda: Option<f32>,
+    /// The label threshold per DoF in the encoder's change unit, measured
+    /// by the trainer on the bootstrap (see `actaim_encoder::threshold`):
+    /// `relative_lambda / DoF x unit`; `None`: the default there. An encoder
+    /// without a unit (a random one) is thresholded at 0.1 / DoF in raw code
+    /// distance, as the public code does.
+    pub relative_lambda: Option<f32>,
     /// Seconds a lease lives without an extension.
     pub lease_timeout_s: f32,
     /// Most actions in one lease.
@@ -84,6 +91,7 @@ impl Default for CampaignConfig {
             sampler: SamplerConfig::default(),
             bootstrap_actions_per_task: 16,
             lambda: None,
+            relative_lambda: None,
             lease_timeout_s: 30.0,
             max_batch: 64,
             worker: serde_json::Value::Object(serde_json::Map::new()),
@@ -157,6 +165,13 @@ impl CampaignConfig {
         {
             return Err(Error::Config(format!("lambda must be > 0, got {l}")));
         }
+        if let Some(l) = self.relative_lambda
+            && !(l.is_finite() && l > 0.0)
+        {
+            return Err(Error::Config(format!(
+                "relative_lambda must be > 0, got {l}"
+            )));
+        }
         if let Some(v) = self.tasks.views.iter().find(|v| **v >= 5) {
             return Err(Error::Config(format!(
                 "view {v} does not exist (views are 0-4)"
@@ -206,11 +221,6 @@ impl CampaignConfig {
         }
         Ok(keys)
     }
-
-    /// The label threshold of a task with `dof` DoFs.
-    pub fn lambda_for(&self, dof: u32) -> f32 {
-        self.lambda.unwrap_or(0.1 / dof.max(1) as f32)
-    }
 }
 
 /// One task: object instance x initial state x camera view.
@@ -226,7 +236,7 @@ pub struct TaskKey {
     pub state: u32,
     /// Camera view.
     pub view: u32,
-    /// DoFs of the object (for K_max = 2 DoF + 1 and lambda = 0.1 / DoF; a
+    /// DoFs of the object (for K_max = 2 DoF + 1 and lambda / DoF; a
     /// count, not a joint state).
     pub dof: u32,
 }

@@ -105,6 +105,7 @@ impl Coordinator for CoordinatorService {
             let settings = serde_json::json!({
                 "worker": config.worker,
                 "lambda": config.lambda,
+                "relative_lambda": config.relative_lambda,
                 "campaign": config.name,
             });
             (registered, durable, settings, config.max_batch)

@@ -65,6 +65,12 @@ pub struct EncoderDescription {
     pub output_activation: OutputActivation,
     /// The code's dimension; equals `linear.out_features`.
     pub code_dim: usize,
+    /// Not part of the forward pass: the unit the label threshold is
+    /// measured in, the typical `||E(D1) - E(D0)||` of this encoder (see
+    /// [`crate::threshold`]); `None` for an encoder never calibrated, whose
+    /// threshold is in raw code distance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub change_unit: Option<f32>,
 }
 
 fn default_format() -> String {
@@ -218,6 +224,7 @@ impl EncoderDescription {
             },
             output_activation: OutputActivation::Sigmoid,
             code_dim: DEFAULT_CODE_DIM,
+            change_unit: None,
         };
         description.linear.in_features = description.last_feature_shape()?.len();
         description.validate()?;
@@ -341,6 +348,11 @@ impl EncoderDescription {
                 last.width,
                 last.len()
             ));
+        }
+        if let Some(u) = self.change_unit
+            && !(u.is_finite() && u > 0.0)
+        {
+            return bad(format!("change_unit must be > 0, got {u}"));
         }
         if self.code_dim == 0 || self.code_dim != self.linear.out_features {
             return bad(format!(

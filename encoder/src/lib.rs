@@ -1,8 +1,10 @@
 //! The depth encoder's forward pass in pure Rust (candle) from safetensors
 //! weights, for labeling.
 //!
-//! Workers label an interaction y = 1 when `||E(D1) - E(D0)||_2 >= lambda`,
-//! E the encoder half of a depth autoencoder that the trainer trains in tch.
+//! Workers label an interaction y = 1 when `||E(D1) - E(D0)||_2 >=
+//! lambda / DoF x unit`, the unit measured on the encoder (see
+//! [`threshold`]), E the encoder half of a depth autoencoder that the
+//! trainer trains in tch.
 //! Workers do not link libtorch: they load the weights the trainer publishes
 //! (safetensors) with a JSON [`EncoderDescription`] and run E here, on
 //! candle's CPU backend.
@@ -18,6 +20,8 @@
 //!   PyTorch-like random weights.
 //! - [`model`]: [`DepthEncoder`] (load, encode, save, the one-file byte
 //!   bundle) and [`embedding_change`].
+//! - [`threshold`]: the label threshold and the change unit it is
+//!   measured in.
 //! - [`Error`], in [`error`].
 //!
 //! # Example
@@ -40,6 +44,7 @@ pub mod description;
 pub mod error;
 pub mod model;
 pub mod preprocess;
+pub mod threshold;
 pub mod weights;
 
 pub use description::{
@@ -49,4 +54,5 @@ pub use description::{
 pub use error::{Error, Result};
 pub use model::{DESCRIPTION_FILE, DepthEncoder, WEIGHTS_FILE, embedding_change};
 pub use preprocess::{normalize_depth, preprocess};
+pub use threshold::label_threshold;
 pub use weights::{RawTensor, Weights};

@@ -207,6 +207,16 @@ impl DepthEncoder {
         Ok((description_path, weights_path))
     }
 
+    /// The same encoder with `unit` as its description's change unit.
+    ///
+    /// # Errors
+    /// [`Error::InvalidDescription`] for a unit that is not > 0.
+    pub fn with_change_unit(mut self, unit: Option<f32>) -> Result<Self> {
+        self.description.change_unit = unit;
+        self.description.validate()?;
+        Ok(self)
+    }
+
     /// The description.
     #[must_use]
     pub fn description(&self) -> &EncoderDescription {

@@ -45,6 +45,7 @@ fn tiny_description(activation: Activation) -> EncoderDescription {
         },
         output_activation: OutputActivation::Sigmoid,
         code_dim: 2,
+        change_unit: None,
     }
 }
 
@@ -148,6 +149,7 @@ fn padded_strided_multichannel_network_matches_reference() {
         },
         output_activation: OutputActivation::Sigmoid,
         code_dim: 5,
+        change_unit: None,
     };
     d.validate().unwrap();
     // Scale the weights up so the sigmoid is not flat around 0.5.

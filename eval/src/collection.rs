@@ -74,6 +74,7 @@ pub fn collection_stats(shards: &ShardSet, campaign: &str) -> Result<CollectionS
             }
             stats.labeled += 1;
             stats.labeled_positive += u64::from(r.label);
+            stats.label_agreement.add(r.label, mode.is_some());
             let (tried, successes, modes) = if r.round == 0 {
                 (
                     &mut stats.random_tried,

@@ -152,10 +152,41 @@ pub struct CollectionStats {
     pub labeled_positive: u64,
     /// Interactions that carry a label (collected with an encoder).
     pub labeled: u64,
+    /// Labeled interactions whose label agrees with the ground truth (a DoF
+    /// moved >= 10 % of its range) and whose label does not: how good the
+    /// self-supervised labels are.
+    #[serde(default)]
+    pub label_agreement: LabelAgreement,
     /// Per task and labeled round, what its interactions found (Fig. 2 per
     /// task: rounds hold equal numbers of interactions).
     #[serde(default)]
     pub task_rounds: std::collections::BTreeMap<String, std::collections::BTreeMap<u32, TaskRound>>,
+}
+
+/// Self-supervised labels against the ground truth, over labeled
+/// interactions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LabelAgreement {
+    /// Labeled a success; a DoF moved.
+    pub true_positive: u64,
+    /// Labeled a success; nothing moved enough.
+    pub false_positive: u64,
+    /// Labeled a failure; a DoF moved.
+    pub false_negative: u64,
+    /// Labeled a failure; nothing moved enough.
+    pub true_negative: u64,
+}
+
+impl LabelAgreement {
+    /// Counts one interaction.
+    pub fn add(&mut self, label: bool, moved: bool) {
+        *match (label, moved) {
+            (true, true) => &mut self.true_positive,
+            (true, false) => &mut self.false_positive,
+            (false, true) => &mut self.false_negative,
+            (false, false) => &mut self.true_negative,
+        } += 1;
+    }
 }
 
 /// One round of one task in the collection (ground truth).

@@ -145,8 +145,15 @@ pub fn start_worker(port: u16, out: &Path, name: &str) -> Proc {
 }
 
 pub fn encoder_file(dir: &Path) -> std::path::PathBuf {
+    encoder_file_with_unit(dir, None)
+}
+
+/// A random encoder whose description carries `unit` as its change unit.
+pub fn encoder_file_with_unit(dir: &Path, unit: Option<f32>) -> std::path::PathBuf {
     let d = actaim_encoder::EncoderDescription::default_for(128, 128).unwrap();
     let bytes = actaim_encoder::DepthEncoder::random(d, 7)
+        .unwrap()
+        .with_change_unit(unit)
         .unwrap()
         .to_bytes()
         .unwrap();

@@ -1,7 +1,8 @@
 # The autoencoder's training step in eager PyTorch, layer for layer the one
 # actaim's trainer runs in tch (trainer/src/autoencoder.rs with the default
 # EncoderDescription: 4 convs k4 s2 p1 1->16->32->64->128 at 128x128, FC to
-# 128, sigmoid; decoder FC + 4 transposed convs; MSE; Adam). Run by
+# 128, sigmoid; decoder FC + 4 transposed convs; MSE plus 1e-4 x the mean
+# squared logit, LOGIT_PENALTY; Adam). Run by
 # `actaim bench train` with the venv's python; prints one JSON line.
 import json
 import sys
@@ -27,12 +28,12 @@ class AE(nn.Module):
     def forward(self, x):
         for c in self.convs:
             x = torch.relu(c(x))
-        z = torch.sigmoid(self.linear(x.flatten(1)))
-        x = torch.relu(self.dlinear(z)).view(-1, 128, 8, 8)
+        logits = self.linear(x.flatten(1))
+        x = torch.relu(self.dlinear(torch.sigmoid(logits))).view(-1, 128, 8, 8)
         for i, d in enumerate(self.deconvs):
             x = d(x)
             x = torch.relu(x) if i + 1 < len(self.deconvs) else torch.sigmoid(x)
-        return x
+        return x, logits
 
 
 model = AE()
@@ -42,7 +43,8 @@ for i in range(warmup + steps):
     if i == warmup:
         start = time.perf_counter()
     opt.zero_grad()
-    loss = torch.nn.functional.mse_loss(model(x), x)
+    recon, logits = model(x)
+    loss = torch.nn.functional.mse_loss(recon, x) + 1e-4 * logits.square().mean()
     loss.backward()
     opt.step()
 elapsed = time.perf_counter() - start

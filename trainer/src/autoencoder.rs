@@ -69,6 +69,11 @@ impl Encoder {
 
     /// `[B, 1, H, W]` normalised depth -> `[B, code_dim]` codes.
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        self.activate(&self.logits(x))
+    }
+
+    /// The code before its output activation.
+    pub fn logits(&self, x: &Tensor) -> Tensor {
         let mut h = x.shallow_clone();
         for (conv, act) in self.convs.iter().zip(&self.activations) {
             h = conv.forward(&h);
@@ -77,9 +82,13 @@ impl Encoder {
                 Activation::None => h,
             };
         }
-        let h = self.linear.forward(&h.flatten(1, -1));
+        self.linear.forward(&h.flatten(1, -1))
+    }
+
+    /// The output activation, on logits.
+    fn activate(&self, z: &Tensor) -> Tensor {
         match self.description.output_activation {
-            OutputActivation::Sigmoid => h.sigmoid(),
+            OutputActivation::Sigmoid => z.sigmoid(),
         }
     }
 
@@ -204,6 +213,17 @@ pub struct AutoEncoder {
     pub decoder: Decoder,
 }
 
+/// The weight of the code's squared logits in the autoencoder's loss.
+///
+/// Without it, a short run can drive most logits far into the sigmoid's
+/// flat tails: the code values sit at exactly 0 or 1 and stop responding to
+/// the scene, so the label `||E(D1) - E(D0)||` misses most real changes
+/// (seed 1 of the main job: the median code change of the bootstrap
+/// interactions that changed the image was 2e-18, and the labels found 12 %
+/// of the round-0 interactions that moved a DoF). The penalty keeps the
+/// logits where the sigmoid has a slope.
+pub const LOGIT_PENALTY: f64 = 1e-4;
+
 impl AutoEncoder {
     /// Both halves under `p` (`encoder`, `decoder`).
     ///
@@ -216,9 +236,11 @@ impl AutoEncoder {
         })
     }
 
-    /// The mean squared reconstruction error of `[B, 1, H, W]` images.
+    /// The mean squared reconstruction error of `[B, 1, H, W]` images,
+    /// plus [`LOGIT_PENALTY`] times the mean squared logit.
     pub fn loss(&self, x: &Tensor) -> Tensor {
-        let recon = self.decoder.forward(&self.encoder.forward(x));
-        recon.mse_loss(x, tch::Reduction::Mean)
+        let z = self.encoder.logits(x);
+        let recon = self.decoder.forward(&self.encoder.activate(&z));
+        recon.mse_loss(x, tch::Reduction::Mean) + z.square().mean(None) * LOGIT_PENALTY
     }
 }

@@ -8,7 +8,8 @@
 //!
 //! # Layout
 //! - [`data`]: the dataset over shards (streaming, shuffle buffer, split).
-//! - [`autoencoder`]: E_D / D_D and the encoder bundle the workers read.
+//! - [`autoencoder`]: E_D / D_D and the encoder bundle the workers read;
+//!   [`calibrate`]: the unit of the label threshold, measured on it.
 //! - [`geometry`]: the tri-plane encoder (TSDF -> v_p); [`pointnet`]: the
 //!   PointNet++ alternative.
 //! - [`model`]: the ActAIM model and its losses.
@@ -23,6 +24,7 @@
 
 pub mod autoencoder;
 pub mod bench;
+pub mod calibrate;
 pub mod checkpoint;
 pub mod data;
 pub mod device;

@@ -277,7 +277,8 @@ fn summary(meta: RunMeta, ck: Checkpoint, encoder: PathBuf, curves: PathBuf) -> 
 }
 
 /// Trains E_D / D_D on every depth image of the shards (bootstrap ones
-/// included) and writes the bundle the workers read.
+/// included) and writes the bundle the workers read, with the change unit
+/// of its label threshold measured on the same shards.
 ///
 /// # Errors
 /// On unreadable data, a checkpoint of another run, or libtorch errors.
@@ -351,6 +352,8 @@ pub fn train_autoencoder(
         let bytes = ae.encoder.to_bundle("autoencoder")?;
         std::fs::write(&bundle, bytes).map_err(io(&bundle))?;
     }
+    // Measured on the bundle the workers will load, in their arithmetic.
+    crate::calibrate::calibrate_bundle(&bundle, shards)?;
     Ok(summary(meta, ck, bundle, curves))
 }
 

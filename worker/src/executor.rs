@@ -109,7 +109,7 @@ impl TaskContext {
         )
     }
 
-    /// Number of DoFs (for lambda).
+    /// Number of DoFs (for the label threshold).
     pub fn dof_count(&self) -> usize {
         self.model.dof_count()
     }
@@ -128,7 +128,9 @@ impl TaskContext {
         {
             self.code_before = Some((version, enc.encode(&self.observation.depth)?));
         }
-        let lambda = settings.lambda_for(self.dof_count());
+        let lambda = encoder.map_or(0.0, |(_, e)| {
+            settings.threshold_for(self.dof_count(), e.description().change_unit)
+        });
         let this = &*self;
         actions
             .par_iter()

@@ -13,8 +13,11 @@ use crate::error::{Error, Result};
 pub struct CampaignSettings {
     /// Simulation and camera.
     pub worker: WorkerSection,
-    /// Label threshold (None: 0.1 / DoF).
+    /// An absolute label threshold, in raw code distance, for every task.
     pub lambda: Option<f32>,
+    /// The label threshold per DoF in the encoder's change unit (None: the
+    /// default; see [`actaim_encoder::threshold`]).
+    pub relative_lambda: Option<f32>,
     /// Campaign name.
     pub campaign: String,
 }
@@ -41,9 +44,10 @@ impl CampaignSettings {
         Ok(s)
     }
 
-    /// The label threshold for an object with `dof` DoFs.
-    pub fn lambda_for(&self, dof: usize) -> f32 {
-        self.lambda.unwrap_or(0.1 / dof.max(1) as f32)
+    /// The label threshold for an object with `dof` DoFs and an encoder
+    /// whose change unit is `unit`.
+    pub fn threshold_for(&self, dof: usize, unit: Option<f32>) -> f32 {
+        actaim_encoder::label_threshold(self.lambda, self.relative_lambda, dof, unit)
     }
 }
 
@@ -65,6 +69,10 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.to_string().contains("single_view"), "{e}");
-        assert_eq!(s.lambda_for(2), 0.05);
+        assert_eq!(s.threshold_for(2, None), 0.05);
+        let s = CampaignSettings::from_json(r#"{"relative_lambda": 0.5}"#).unwrap();
+        assert_eq!(s.threshold_for(2, Some(0.2)), 0.05);
+        let s = CampaignSettings::from_json(r#"{"lambda": 0.3, "relative_lambda": 0.5}"#).unwrap();
+        assert_eq!(s.threshold_for(2, Some(0.2)), 0.3);
     }
 }

@@ -32,7 +32,7 @@ pub struct Registered {
     /// Every earlier worker registered under the same name, oldest first.
     pub predecessors: Vec<String>,
 }
-use crate::config::{CampaignConfig, TaskKey};
+use crate::config::CampaignConfig;
 use crate::error::{Error, Result};
 use crate::records::{
     ActionRecord, ActionState, BOOTSTRAP_ROUND, Counters, Observation, ShardRecord, TaskRecord,
@@ -443,11 +443,6 @@ impl Campaign {
     /// The store failed earlier.
     pub fn shards_durable(&self) -> Result<(Vec<ShardRecord>, Durable)> {
         Ok((self.shards(), self.submit_durable(Changes::durable())?))
-    }
-
-    /// The label threshold of a task.
-    pub fn lambda_for(&self, task: &TaskKey) -> f32 {
-        self.config.lambda_for(task.dof)
     }
 
     /// Progress.

@@ -147,8 +147,20 @@ fn collection(md: &mut String, c: &CollectionStats) {
     );
     let _ = writeln!(
         md,
-        "| labeled positives share | {} |\n",
+        "| labeled positives share | {} |",
         rate(c.labeled_positive, c.labeled)
+    );
+    let a = &c.label_agreement;
+    let _ = writeln!(
+        md,
+        "| labels against ground truth: true / false positives, false / true negatives | {} / {} / {} / {} |",
+        a.true_positive, a.false_positive, a.false_negative, a.true_negative
+    );
+    let _ = writeln!(
+        md,
+        "| label precision / recall (a DoF moved >= 10 % of its range) | {} / {} |\n",
+        rate(a.true_positive, a.true_positive + a.false_positive),
+        rate(a.true_positive, a.true_positive + a.false_negative)
     );
 }
 
