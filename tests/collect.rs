@@ -125,6 +125,47 @@ fn workers_threshold_labels_in_the_encoders_change_unit() {
     }
     assert_eq!(checked, 64);
     assert!(raw_would_miss > 0, "no label depends on the unit");
+    // The sweep over stored changes, at the campaign's own relative lambda,
+    // gives back exactly the round-0 labels the workers wrote.
+    let labeled_round0 = dir
+        .interactions()
+        .map(|r| r.unwrap().interaction)
+        .filter(|i| i.round == 0 && i.label)
+        .count() as u64;
+    let out = common::actaim(&[
+        "shards",
+        "labels",
+        shards.to_str().unwrap(),
+        "--encoder",
+        enc.to_str().unwrap(),
+        "--relative",
+        "0.5,1e6",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["change_unit"].as_f64().unwrap() as f32, unit);
+    let row = &v["round0"][0];
+    let labeled = row["true_positive"].as_u64().unwrap() + row["false_positive"].as_u64().unwrap();
+    assert_eq!(labeled, labeled_round0);
+    assert_eq!(v["round0"][1]["true_positive"], 0);
+    // An encoder without a unit is refused with a reason.
+    let raw_dir = shards.with_file_name("raw");
+    std::fs::create_dir_all(&raw_dir).unwrap();
+    let raw = encoder_file(&raw_dir);
+    let out = common::actaim(&[
+        "shards",
+        "labels",
+        shards.to_str().unwrap(),
+        "--encoder",
+        raw.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no change unit"));
 }
 
 const ADAPTIVE: &str = r#"

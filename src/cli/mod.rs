@@ -10,6 +10,7 @@ mod collect;
 #[cfg(feature = "torch")]
 mod eval;
 mod interact;
+mod label_sweep;
 mod objects;
 #[cfg(feature = "torch")]
 mod run;

@@ -37,6 +37,27 @@ pub enum ShardsCommand {
         #[command(flatten)]
         s3: S3Args,
     },
+    /// EVALUATION ONLY: the round-0 labels' agreement with the ground
+    /// truth at other label thresholds (relative lambdas), from the stored
+    /// embedding changes and the encoder's change unit: how the default
+    /// relative lambda was chosen.
+    Labels {
+        /// A folder of committed shards (a run folder's shards/).
+        path: PathBuf,
+        /// The encoder bundle that labeled them.
+        #[arg(long)]
+        encoder: PathBuf,
+        /// Relative lambdas to try.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "0.2,0.25,0.3,0.35,0.4,0.45,0.5,0.6,0.75,1"
+        )]
+        relative: Vec<f32>,
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Read every shard a coordinator committed, as the trainer does
     /// (checksum, decode), and count its interactions and action ids: what
     /// the data really holds. Fails if a shard is unreadable or an action
@@ -134,6 +155,21 @@ pub fn run(cmd: ShardsCommand) -> anyhow::Result<()> {
                     .map(|e| format!("; the input stopped at: {e}"))
                     .unwrap_or_default()
             );
+            Ok(())
+        }
+        ShardsCommand::Labels {
+            path,
+            encoder,
+            relative,
+            json,
+        } => {
+            let (unit, rows) = super::label_sweep::sweep(&path, &encoder, &relative)?;
+            if json {
+                let v = serde_json::json!({ "change_unit": unit, "round0": rows });
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                super::label_sweep::print(unit, &rows);
+            }
             Ok(())
         }
         ShardsCommand::Verify {

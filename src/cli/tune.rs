@@ -35,7 +35,7 @@ pub struct TuneArgs {
     #[arg(long, default_value_t = 6)]
     pub per_category: usize,
     /// Top fractions to try.
-    #[arg(long, value_delimiter = ',', default_value = "0.01,0.02,0.05,0.1")]
+    #[arg(long, value_delimiter = ',', default_value = "0.01,0.02,0.05,0.1,0.2")]
     pub top_fractions: Vec<f64>,
     /// Latent scales to try (each with every top fraction).
     #[arg(long, value_delimiter = ',', default_value = "0.5,0.75,1")]

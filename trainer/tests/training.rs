@@ -63,6 +63,27 @@ fn the_autoencoder_loss_falls_and_its_bundle_loads_in_the_workers_encoder() {
     let bundle = std::fs::read(&s.encoder).unwrap();
     let enc = DepthEncoder::from_bytes(&bundle).unwrap();
     assert_eq!(enc.code_dim(), 128);
+    // The bundle carries its change unit: the median code change over the
+    // interactions that changed the depth image, recomputed here.
+    let mut changes = Vec::new();
+    for r in actaim_shards::ShardDir::open(common::tiny_shards())
+        .unwrap()
+        .interactions()
+    {
+        let r = r.unwrap();
+        let (before, after) = (&r.task.depth_before, &r.interaction.depth_after);
+        if actaim_encoder::threshold::image_changed(before, after) {
+            let (a, b) = (enc.encode(before).unwrap(), enc.encode(after).unwrap());
+            changes.push(actaim_encoder::embedding_change(&a, &b));
+        }
+    }
+    assert!(
+        !changes.is_empty(),
+        "no interaction of the tiny set moved anything"
+    );
+    let unit = enc.description().change_unit;
+    assert!(unit.is_some_and(|u| u > 0.0), "{unit:?}");
+    assert_eq!(unit, actaim_encoder::threshold::change_unit(changes));
     // Rerun with more epochs: resumes after the 3 done.
     let s2 = train_autoencoder(
         &common::tiny_set(),
