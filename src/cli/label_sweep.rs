@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use actaim_encoder::DepthEncoder;
+use actaim_encoder::{DepthEncoder, label_threshold};
 use actaim_shards::ShardDir;
 use anyhow::Context;
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
@@ -80,7 +80,7 @@ pub fn sweep(
         .map(|&relative| {
             let mut c = [0u64; 4];
             for &(change, dof, moved) in &round0 {
-                let label = change >= relative / dof as f32 * unit;
+                let label = change >= label_threshold(None, Some(relative), dof, Some(unit));
                 c[usize::from(label) * 2 + usize::from(moved)] += 1;
             }
             let [tn, fneg, fp, tp] = c;
