@@ -175,6 +175,7 @@ fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<
             steps: meta.history.last().map_or(0, |h| h.step),
             batch_size: meta.options.batch_size,
             lr: meta.options.lr,
+            decay_epochs: meta.options.decay_epochs,
             sha256,
         });
     }

@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// same budget (the same samples, batch size and learning rate).
     #[arg(long, default_value_t = 2)]
     epochs: u32,
+    /// The last of those epochs, over which their learning rate falls
+    /// linearly towards zero (0: constant; the same for the three).
+    #[arg(long, default_value_t = TrainOptions::actaim().decay_epochs)]
+    decay_epochs: u32,
     /// Goal-conditional fine-tuning epochs.
     #[arg(long, default_value_t = 1)]
     goal_epochs: u32,
@@ -195,7 +199,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
                 &shards,
                 &encoder,
                 &layout.model_dir(run.name()),
-                &options(TrainOptions::actaim(), a.epochs, seed),
+                &TrainOptions {
+                    decay_epochs: a.decay_epochs,
+                    ..options(TrainOptions::actaim(), a.epochs, seed)
+                },
                 run,
                 DeviceChoice::Cpu,
             )?;

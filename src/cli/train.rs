@@ -44,6 +44,10 @@ pub struct Common {
     /// Adam's learning rate (default: the run's own).
     #[arg(long)]
     lr: Option<f64>,
+    /// The last epochs, over which the learning rate falls linearly towards
+    /// zero (default: the run's own; 0: constant).
+    #[arg(long)]
+    decay_epochs: Option<u32>,
     /// Samples per batch (default: the run's own).
     #[arg(long)]
     batch_size: Option<usize>,
@@ -62,6 +66,9 @@ impl Common {
         }
         if let Some(lr) = self.lr {
             base.lr = lr;
+        }
+        if let Some(d) = self.decay_epochs {
+            base.decay_epochs = d;
         }
         if let Some(b) = self.batch_size {
             base.batch_size = b;

@@ -126,7 +126,11 @@ fn goal_rates(goals: &[GoalOutcomes], method: &str, strict: bool) -> BTreeMap<St
                 100.0 * goal_success_rate(&hits)
             })
             .collect();
-        let mean = rates.iter().sum::<f64>() / rates.len().max(1) as f64;
+        // No outcomes (no goal model in the run): no entry, shown as "-".
+        if rates.is_empty() {
+            continue;
+        }
+        let mean = rates.iter().sum::<f64>() / rates.len() as f64;
         out.insert(task.name().to_string(), mean);
     }
     out
@@ -255,9 +259,11 @@ fn markdown(file: &TuneFile) -> String {
         100.0 * file.random.entropy
     );
     for r in &file.rows {
-        let g = |m: &BTreeMap<String, f64>, k: &str| m.get(k).copied().unwrap_or(0.0);
+        let g = |m: &BTreeMap<String, f64>, k: &str| {
+            m.get(k).map_or("-".to_string(), |v| format!("{v:.1}"))
+        };
         s.push_str(&format!(
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.settings.top_fraction,
             r.settings.latent_scale,
             100.0 * r.actaim.ssr,
@@ -288,5 +294,29 @@ mod tests {
         assert!(keys.iter().all(|k| k.split == Split::Train));
         assert!(keys.iter().all(|k| k.view == 1 || k.view == 3));
         assert_eq!(keys, validation_observations(&[1, 3], 6, 0));
+    }
+
+    #[test]
+    fn a_run_without_goal_or_where2act_models_shows_dashes_not_zeros() {
+        let row = TuneRow {
+            settings: ProposalSettings::default(),
+            actaim: Metrics::default(),
+            ratio: 1.0,
+            where2act: None,
+            goal: goal_rates(&[], "actaim", false),
+            goal_strict: goal_rates(&[], "actaim", true),
+            where2act_goal: goal_rates(&[], "where2act", false),
+        };
+        assert!(row.goal.is_empty());
+        let file = TuneFile {
+            budget: (1, 1, 0),
+            observations: Vec::new(),
+            random: Metrics::default(),
+            rows: vec![row],
+        };
+        let table = markdown(&file);
+        let last = table.lines().last().unwrap_or_default();
+        assert!(last.ends_with("| - | - | - | - | - | - | - |"), "{last}");
+        assert!(!table.contains("-0.0"), "{table}");
     }
 }

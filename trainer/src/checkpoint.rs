@@ -1,7 +1,10 @@
 //! Checkpoints: one safetensors file with every variable and the optimizer's
 //! state, and a JSON sidecar with the run's progress and settings. Written
 //! to temporary names and renamed, so a run killed mid-save keeps the
-//! previous checkpoint; a rerun with the same settings resumes exactly.
+//! previous checkpoint; a rerun with the same settings resumes from the
+//! weights and the optimizer's state it holds. (Not from libtorch's random
+//! generator: tch cannot read its state, so a resumed run draws other noise
+//! than an unbroken one from its first resumed epoch on.)
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -14,7 +14,8 @@
 //!   PointNet++ alternative.
 //! - [`model`]: the ActAIM model and its losses.
 //! - [`goal`]: the goal-conditional mode net and its negatives.
-//! - [`optim`]: Adam with checkpointable state; [`checkpoint`]: files.
+//! - [`optim`]: Adam with checkpointable state; [`schedule`]: its rate
+//!   over a run; [`checkpoint`]: files.
 //! - [`where2act`]: the Where2Act-style baseline's primitives.
 //! - [`propose`]: inference: proposals from the prior, a goal or a
 //!   primitive, and Q_p over a point cloud.
@@ -35,6 +36,7 @@ pub mod model;
 pub mod optim;
 pub mod pointnet;
 pub mod propose;
+pub mod schedule;
 pub mod train;
 pub mod where2act;
 

@@ -1,6 +1,7 @@
 //! Adam, with its state as named tensors so that a checkpoint holds it and
-//! a resumed run continues exactly where it stopped (tch's own optimizer
-//! keeps its moments inside libtorch, out of reach of a checkpoint).
+//! a resumed run continues from the moments where it stopped (tch's own
+//! optimizer keeps its moments inside libtorch, out of reach of a
+//! checkpoint).
 
 use std::collections::BTreeMap;
 
@@ -41,6 +42,16 @@ impl Adam {
             step: 0,
             params,
         }
+    }
+
+    /// The learning rate of the last and next steps.
+    pub fn lr(&self) -> f64 {
+        self.lr
+    }
+
+    /// Sets the learning rate of the next steps (see [`crate::schedule`]).
+    pub fn set_lr(&mut self, lr: f64) {
+        self.lr = lr;
     }
 
     /// Zeroes every gradient.

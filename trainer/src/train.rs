@@ -21,6 +21,7 @@ use crate::error::{Error, Result, io};
 use crate::goal::GoalNet;
 use crate::model::{ActAim, Backbone, Inputs, ModelConfig, paths};
 use crate::optim::Adam;
+use crate::schedule::Schedule;
 
 /// Settings shared by the runs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -44,6 +45,10 @@ pub struct TrainOptions {
     /// batch of 64 samples from 64 tasks costs ~8x one from 8 tasks.
     #[serde(default = "one")]
     pub samples_per_task: usize,
+    /// The last epochs, over which the learning rate falls linearly
+    /// towards zero (0: constant; see [`crate::schedule`]).
+    #[serde(default)]
+    pub decay_epochs: u32,
 }
 
 fn one() -> usize {
@@ -62,6 +67,7 @@ impl TrainOptions {
             loader_threads: 2,
             shuffle_buffer: 1024,
             samples_per_task: 4,
+            decay_epochs: 0,
         }
     }
 
@@ -75,6 +81,11 @@ impl TrainOptions {
             samples_per_task: 8,
             ..Self::autoencoder()
         }
+    }
+
+    /// The learning rate of each step.
+    pub fn schedule(&self) -> Schedule {
+        Schedule::new(self.lr, self.epochs, self.decay_epochs)
     }
 
     pub fn loader(&self) -> LoaderConfig {
@@ -108,6 +119,9 @@ pub struct EpochLosses {
     /// Training samples presented this epoch (the budget's unit).
     #[serde(default)]
     pub samples: u64,
+    /// The learning rate of the epoch's last step (see [`crate::schedule`]).
+    #[serde(default)]
+    pub lr: f64,
 }
 
 /// A run's progress, in the checkpoint's JSON.
@@ -178,7 +192,7 @@ fn write_curves(path: &Path, history: &[EpochLosses]) -> Result<()> {
             csv.push_str(name);
         }
     }
-    csv.push('\n');
+    csv.push_str(",lr\n");
     for h in history {
         let validation = h.validation.map_or(String::new(), |v| format!("{v:.6}"));
         csv.push_str(&format!(
@@ -188,7 +202,7 @@ fn write_curves(path: &Path, history: &[EpochLosses]) -> Result<()> {
         for (_, v) in &h.terms {
             csv.push_str(&format!(",{v:.6}"));
         }
-        csv.push('\n');
+        csv.push_str(&format!(",{:e}\n", h.lr));
     }
     std::fs::write(path, csv).map_err(io(path))
 }
@@ -223,6 +237,13 @@ fn resume(ck: &Checkpoint, fresh: RunMeta, vs: &VarStore, adam: &mut Adam) -> Re
         options: fresh.options,
         ..stored
     })
+}
+
+/// The learning rate of batch `step` of `epoch`, the first epoch's length
+/// taken from the run's history (a resumed run included).
+fn rate(options: &TrainOptions, meta: &RunMeta, epoch: u32, step: u64) -> f64 {
+    let first = meta.history.first().map(|h| h.step.max(0) as u64);
+    options.schedule().lr(epoch, step, first)
 }
 
 /// Batches of a pass over every interaction (the progress bar's length;
@@ -317,6 +338,7 @@ pub fn train_autoencoder(
         let (mut sum, mut n, mut samples) = (0.0, 0u64, 0u64);
         for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::Any) {
             let images = images_of(&batch, device);
+            adam.set_lr(rate(options, &meta, epoch, n));
             adam.zero_grad();
             let loss = ae.loss(&images);
             loss.backward();
@@ -342,6 +364,7 @@ pub fn train_autoencoder(
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples,
+            lr: adam.lr(),
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
         let note = format!("autoencoder epoch {} of {}", epoch + 1, options.epochs);
@@ -645,6 +668,7 @@ pub fn train_model(
         for batch in dataset.batches(u64::from(epoch), Split::Train, labels) {
             let inputs = Inputs::of_batch(&batch, device);
             let (e0, e1) = run_codes(&mut cache, run, &encoder, &batch, &inputs);
+            adam.set_lr(rate(options, &meta, epoch, n as u64));
             adam.zero_grad();
             let l = model.losses(&inputs, &e0, &e1, run.latent(&inputs), true);
             l.total.backward();
@@ -697,6 +721,7 @@ pub fn train_model(
             terms: term_rows(&terms, n as f64),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples: samples as u64,
+            lr: adam.lr(),
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }
@@ -811,6 +836,7 @@ pub fn train_goal(
             let inputs = Inputs::of_batch(&batch, device);
             let (e0, e1) = codes(&encoder, &inputs);
             let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
+            adam.set_lr(rate(options, &meta, epoch, n as u64));
             adam.zero_grad();
             let z = goal.forward(&e0a, &goal_codes);
             let l = model.losses(&aug, &e0a, &goal_codes, Some(z), true);
@@ -834,6 +860,7 @@ pub fn train_goal(
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples: samples as u64,
+            lr: adam.lr(),
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }

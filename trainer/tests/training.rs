@@ -128,6 +128,59 @@ fn the_actaim_losses_fall_for_both_backbones_and_the_goal_net_trains() {
     }
 }
 
+/// A run folder's epochs, as its checkpoint records them.
+fn history(s: &RunSummary) -> Vec<actaim_trainer::train::EpochLosses> {
+    let meta: actaim_trainer::train::RunMeta = Checkpoint::from_file(&s.checkpoint)
+        .unwrap()
+        .read_meta()
+        .unwrap();
+    meta.history
+}
+
+#[test]
+fn the_rate_decays_over_the_last_epoch_and_a_resumed_run_decays_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let enc = encoder_file(dir.path());
+    let run = |name: &str, epochs: u32, decay_epochs: u32| {
+        let options = TrainOptions {
+            decay_epochs,
+            ..quick(epochs, 32, 1e-3)
+        };
+        let out = dir.path().join(name);
+        train_actaim(
+            &common::tiny_set(),
+            &enc,
+            &out,
+            &options,
+            Backbone::PointNet,
+            DeviceChoice::Cpu,
+        )
+        .unwrap()
+    };
+    let unbroken = history(&run("unbroken", 2, 1));
+    // One epoch (nothing to decay over: constant), then resumed to two: the
+    // second epoch decays with the first's step count from the history.
+    // (The weights of a resumed run are not those of an unbroken one:
+    // libtorch's generator restarts from the seed, and tch cannot read its
+    // state into a checkpoint.)
+    let once = history(&run("resumed", 1, 1));
+    assert_eq!(once[0].lr, 1e-3);
+    let resumed = history(&run("resumed", 2, 1));
+    let constant = history(&run("constant", 2, 0));
+    let per_epoch = unbroken[0].step as f64;
+    assert!(per_epoch >= 2.0, "{per_epoch} steps per epoch");
+    assert_eq!(unbroken[0].lr, 1e-3);
+    // The last step of the fall: 1 - (n - 1) / n of the rate.
+    let last = 1e-3 * (1.0 - (per_epoch - 1.0) / per_epoch);
+    assert!((unbroken[1].lr - last).abs() < 1e-15, "{}", unbroken[1].lr);
+    assert_eq!(resumed[1].lr, unbroken[1].lr);
+    assert_eq!(constant[1].lr, 1e-3);
+    assert!(
+        unbroken[1].train != constant[1].train,
+        "the fall changed nothing"
+    );
+}
+
 #[test]
 fn a_checkpoint_round_trips_exactly() {
     let dir = tempfile::tempdir().unwrap();

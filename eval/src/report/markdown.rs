@@ -67,15 +67,18 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
                 Some(d) if *d == m.sha256 => "these weights".to_string(),
                 Some(d) => format!("**other weights** ({}): rerun `actaim eval`", short(d)),
             };
+            let lr = match m.decay_epochs {
+                0 => format!("{}", m.lr),
+                n => format!("{}, falling over the last {n} epochs", m.lr),
+            };
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} | {} | {} | `{}` | {evaluated} |",
+                "| {} | {} | {} | {} | {} | {lr} | `{}` | {evaluated} |",
                 m.name,
                 m.epochs,
                 m.samples,
                 m.steps,
                 m.batch_size,
-                m.lr,
                 short(&m.sha256)
             );
         }

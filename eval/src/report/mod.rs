@@ -71,8 +71,17 @@ pub struct ModelInfo {
     pub steps: i64,
     /// Samples per batch.
     pub batch_size: usize,
-    /// Adam's learning rate (constant).
+    /// Adam's learning rate.
     pub lr: f64,
+    /// The last epochs, over which the rate fell towards zero (0: constant;
+    /// left out of metrics.json then, so constant runs' files stay as they
+    /// were).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub decay_epochs: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 /// The files [`write_report`] wrote.
@@ -363,4 +372,21 @@ fn push_table(md: &mut String, head: &[String], rows: &[TableRow], sections: &[(
         let _ = writeln!(md, "| {} |", cells.join(" | "));
     }
     md.push('\n');
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_rate_leaves_metrics_json_as_it_was_and_a_fall_is_named() {
+        let constant = serde_json::to_value(ModelInfo::default()).unwrap_or_default();
+        assert!(constant.get("decay_epochs").is_none(), "{constant}");
+        let falling = ModelInfo {
+            decay_epochs: 1,
+            ..ModelInfo::default()
+        };
+        let falling = serde_json::to_value(falling).unwrap_or_default();
+        assert_eq!(falling["decay_epochs"], 1, "{falling}");
+    }
 }
