@@ -2,9 +2,10 @@
 //! zero over the last `decay_epochs` epochs (a warmup-stable-decay schedule
 //! without the warmup).
 //!
-//! Why: our runs are a few hundred Adam steps, far from converged, and the
-//! weights at a constant rate carry the noise of the last minibatches;
-//! annealing at the end averages it out at no extra cost.
+//! Why it exists: our runs are a few hundred Adam steps, and annealing at
+//! the end of a short run often helps. Here it did not: on the validation
+//! split ActAIM lost 6 points of ssr with it (README, Training), so the
+//! runs' default is 0 (constant); the option stays for that ablation.
 //!
 //! The fall is counted in optimizer steps. An epoch's length is not known
 //! before the loader has streamed it once, so the fall starts after the
