@@ -450,3 +450,37 @@ fn a_storm_of_sigkills_leaves_readers_exactly_the_committed_interactions() {
     assert_readers_exact(port, &shards, STORM_TOTAL);
     drop(coord);
 }
+
+#[test]
+fn a_campaign_over_a_folder_of_partnet_style_objects_collects_on_them() {
+    let dir = tempfile::tempdir().unwrap();
+    for id in ["100", "200"] {
+        actaim_objects::testing::write_partnet_like_cabinet(&dir.path().join("objects"), id)
+            .unwrap();
+    }
+    let text = r#"
+name = "folder"
+lambda = 0.001
+rounds = 1
+bootstrap_actions_per_task = 0
+max_batch = 8
+[tasks]
+urdf_dir = "objects"
+states = [0, 1]
+views = [2]
+[sampler]
+actions_per_round = 8
+"#;
+    let enc = encoder_file(dir.path());
+    let shards = collect_with_two_workers(dir.path(), text, &enc);
+    let mut per_task: BTreeMap<String, usize> = BTreeMap::new();
+    for r in ShardDir::open(&shards).unwrap().interactions() {
+        *per_task.entry(r.unwrap().interaction.task_id).or_insert(0) += 1;
+    }
+    let expected: BTreeMap<String, usize> = ["100/s0/v2", "100/s1/v2", "200/s0/v2", "200/s1/v2"]
+        .into_iter()
+        .map(|t| (t.to_string(), 8))
+        .collect();
+    assert_eq!(per_task, expected);
+    assert_eq!(action_counts(&shards).len(), 32, "each action once");
+}

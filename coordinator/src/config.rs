@@ -2,9 +2,10 @@
 //! settings, leases, and the settings handed to every worker. Read from TOML;
 //! every field has a sound default, so an empty file is a valid campaign.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use actaim_objects::{Category, Split};
+use actaim_objects::folder::{FolderSource, FolderSplit, scan_folder};
+use actaim_objects::{Category, Front, Split};
 use actaim_sampler::SamplerConfig;
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +27,23 @@ pub struct TaskSelection {
     /// Keep only tasks of the training split (default true: test objects and
     /// states never leak into collection by accident).
     pub train_split_only: bool,
+    /// A folder of your own URDF objects (one sub-folder per object,
+    /// PartNet-Mobility's layout) in place of the library: `categories` and
+    /// `instances` are then ignored. Relative to the campaign file.
+    pub urdf_dir: Option<PathBuf>,
+    /// With `urdf_dir`: the object ids (sub-folder names) to use; empty:
+    /// every object of the folder.
+    pub objects: Vec<String>,
+    /// With `urdf_dir`: the category of objects without a `meta.json`
+    /// `model_cat`.
+    pub category: Option<String>,
+    /// With `urdf_dir`: where the objects' fronts face in their URDF frames
+    /// (`+x`, `-x`, `+y`, `-y`); default: by the placement rule (PartNet-
+    /// Mobility `-x`, else `+x`).
+    pub front: Option<Front>,
+    /// With `urdf_dir`: the test splits over its objects (object ids held
+    /// out as unseen instances, categories as unseen categories).
+    pub split: FolderSplit,
 }
 
 impl Default for TaskSelection {
@@ -39,6 +57,11 @@ impl Default for TaskSelection {
             states: (0..actaim_objects::split::TRAIN_STATES).collect(),
             views: (0..5).collect(),
             train_split_only: true,
+            urdf_dir: None,
+            objects: Vec::new(),
+            category: None,
+            front: None,
+            split: FolderSplit::default(),
         }
     }
 }
@@ -121,7 +144,32 @@ impl CampaignConfig {
     pub fn from_toml_file(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
-        Self::from_toml_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
+        let mut config = Self::from_toml_str(&text)
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        // A folder named relative to the campaign file, made absolute so
+        // that workers started elsewhere find it too.
+        if let Some(dir) = &config.tasks.urdf_dir {
+            let base = path.parent().unwrap_or(Path::new("."));
+            let joined = base.join(dir);
+            let dir = std::path::absolute(&joined).unwrap_or(joined);
+            if !dir.is_dir() {
+                return Err(Error::Config(format!(
+                    "{}: urdf_dir {} is not a folder",
+                    path.display(),
+                    dir.display()
+                )));
+            }
+            config.tasks.urdf_dir = Some(dir);
+        }
+        Ok(config)
+    }
+
+    /// Where the objects come from, when not from the library.
+    pub fn folder_source(&self) -> Option<FolderSource> {
+        self.tasks.urdf_dir.as_ref().map(|dir| FolderSource {
+            dir: dir.clone(),
+            front: self.tasks.front,
+        })
     }
 
     /// Parses a TOML campaign.
@@ -192,6 +240,9 @@ impl CampaignConfig {
 
     /// The campaign's tasks, in a fixed order.
     pub fn task_keys(&self) -> Result<Vec<TaskKey>> {
+        if let Some(source) = self.folder_source() {
+            return self.folder_task_keys(&source);
+        }
         let mut keys = Vec::new();
         for &category in &self.tasks.categories {
             for &instance in &self.tasks.instances {
@@ -206,7 +257,7 @@ impl CampaignConfig {
                     for &view in &self.tasks.views {
                         keys.push(TaskKey {
                             object: spec.name.clone(),
-                            category,
+                            category: category.name().to_string(),
                             instance,
                             state,
                             view,
@@ -221,6 +272,66 @@ impl CampaignConfig {
         }
         Ok(keys)
     }
+
+    /// The tasks over a folder of URDF objects: objects in id order (their
+    /// index is the task's instance), then states, then views.
+    fn folder_task_keys(&self, source: &FolderSource) -> Result<Vec<TaskKey>> {
+        let config = |e: actaim_objects::Error| Error::Config(e.to_string());
+        let all = scan_folder(&source.dir).map_err(config)?;
+        if let Some(missing) = self
+            .tasks
+            .objects
+            .iter()
+            .find(|id| !all.iter().any(|o| &o.id == *id))
+        {
+            return Err(Error::Config(format!(
+                "object '{missing}' is not in {}",
+                source.dir.display()
+            )));
+        }
+        let mut keys = Vec::new();
+        for (instance, object) in all.iter().enumerate() {
+            if !self.tasks.objects.is_empty() && !self.tasks.objects.contains(&object.id) {
+                continue;
+            }
+            let category = object
+                .category_name(self.tasks.category.as_deref())
+                .map_err(config)?;
+            let spec = actaim_objects::urdf_import::load_urdf(&object.urdf)
+                .map_err(config)?
+                .spec;
+            if spec.dof_count() == 0 {
+                return Err(Error::Config(format!(
+                    "object '{}' has no movable joint: nothing to interact with",
+                    object.id
+                )));
+            }
+            for &state in &self.tasks.states {
+                if self.tasks.train_split_only
+                    && self.tasks.split.of(&object.id, &category, state) != Split::Train
+                {
+                    continue;
+                }
+                for &view in &self.tasks.views {
+                    keys.push(TaskKey {
+                        object: object.id.clone(),
+                        category: category.clone(),
+                        instance: instance as u32,
+                        state,
+                        view,
+                        dof: spec.dof_count() as u32,
+                    });
+                }
+            }
+        }
+        if keys.is_empty() {
+            return Err(Error::Config(format!(
+                "the campaign selects no task from {}",
+                source.dir.display()
+            )));
+        }
+        Ok(keys)
+    }
 }
 
 /// One task: object instance x initial state x camera view.
@@ -228,8 +339,8 @@ impl CampaignConfig {
 pub struct TaskKey {
     /// Object name, e.g. `door_3`.
     pub object: String,
-    /// Its category.
-    pub category: Category,
+    /// Its category (a library category's name, or a folder object's).
+    pub category: String,
     /// Its instance.
     pub instance: u32,
     /// Initial state.

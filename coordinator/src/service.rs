@@ -107,6 +107,7 @@ impl Coordinator for CoordinatorService {
                 "lambda": config.lambda,
                 "relative_lambda": config.relative_lambda,
                 "campaign": config.name,
+                "objects": config.folder_source(),
             });
             (registered, durable, settings, config.max_batch)
         };

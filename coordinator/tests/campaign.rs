@@ -18,6 +18,7 @@ fn tiny() -> CampaignConfig {
             states: vec![0],
             views: vec![2],
             train_split_only: true,
+            ..TaskSelection::default()
         },
         rounds: 2,
         bootstrap_actions_per_task: 3,
@@ -427,4 +428,58 @@ fn action_ids_name_what_an_action_is_not_when_it_was_planned() {
         even, uneven,
         "the same seed gave other ids when a task's commits came late"
     );
+}
+
+#[test]
+fn a_campaign_over_a_folder_of_urdf_objects_splits_them_by_id_category_and_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let objects = dir.path().join("objects");
+    for id in ["100", "200", "300"] {
+        actaim_objects::testing::write_partnet_like_cabinet(&objects, id).unwrap();
+    }
+    // 300 has no meta.json: its category comes from the campaign.
+    std::fs::remove_file(objects.join("300/meta.json")).unwrap();
+    let toml = r#"
+name = "mine"
+[tasks]
+urdf_dir = "objects"
+category = "cupboard"
+states = [0, 1, 2, 3]
+views = [2]
+[tasks.split]
+test_objects = ["200"]
+test_categories = ["cupboard"]
+"#;
+    let file = dir.path().join("campaign.toml");
+    std::fs::write(&file, toml).unwrap();
+    let config = CampaignConfig::from_toml_file(&file).unwrap();
+    let source = config.folder_source().unwrap();
+    assert!(source.dir.is_absolute() && source.dir.ends_with("objects"));
+    let keys = config.task_keys().unwrap();
+    // Only 100 is a training object, and its state 3 is a test state.
+    let ids: Vec<String> = keys.iter().map(|k| k.id()).collect();
+    assert_eq!(ids, ["100/s0/v2", "100/s1/v2", "100/s2/v2"]);
+    assert!(
+        keys.iter()
+            .all(|k| k.category == "storage_furniture" && k.dof == 2)
+    );
+
+    // Unknown ids and missing categories are clear errors.
+    let bad = toml.replace("[tasks.split]", "objects = [\"999\"]\n[tasks.split]");
+    std::fs::write(&file, bad).unwrap();
+    let e = CampaignConfig::from_toml_file(&file)
+        .unwrap()
+        .task_keys()
+        .unwrap_err();
+    assert!(e.to_string().contains("object '999' is not in"), "{e}");
+    let no_category = toml.replace("category = \"cupboard\"\n", "");
+    std::fs::write(&file, no_category).unwrap();
+    let e = CampaignConfig::from_toml_file(&file)
+        .unwrap()
+        .task_keys()
+        .unwrap_err();
+    assert!(e.to_string().contains("object 300: no meta.json"), "{e}");
+    std::fs::write(&file, toml.replace("\"objects\"", "\"nowhere\"")).unwrap();
+    let e = CampaignConfig::from_toml_file(&file).unwrap_err();
+    assert!(e.to_string().contains("is not a folder"), "{e}");
 }

@@ -20,6 +20,7 @@ async fn server(dir: &std::path::Path) -> (String, tokio::sync::oneshot::Sender<
             states: vec![0],
             views: vec![2],
             train_split_only: true,
+            ..TaskSelection::default()
         },
         bootstrap_actions_per_task: 2,
         max_batch: 4,

@@ -15,23 +15,29 @@
 //!   category, built from shared [`parts`]; [`library`]: all of them.
 //! - [`state`]: the four initial states; [`split`]: the train/test split.
 //! - [`modes`]: ground-truth modes and the success rule (evaluation only).
-//! - [`urdf_export`], [`urdf_import`]: URDF out and in, with validation.
+//! - [`urdf_export`], [`urdf_import`]: URDF out and in, with validation;
+//!   [`placement`]: how an imported object is stood in our convention;
+//!   [`folder`]: a folder of a user's objects (PartNet-Mobility's layout).
 
 pub mod categories;
 pub mod category;
 pub mod error;
+pub mod folder;
 pub mod library;
 pub mod modes;
 pub mod parts;
+pub mod placement;
 pub mod spec;
 pub mod split;
 pub mod state;
+pub mod testing;
 pub mod urdf_export;
 pub mod urdf_import;
 
 pub use category::Category;
 pub use error::{Error, Result};
 pub use modes::{Direction, Mode};
+pub use placement::{Front, Placement};
 pub use spec::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
 pub use split::Split;
 pub use urdf_import::UrdfObject;

@@ -10,7 +10,16 @@
 //! - a joint without `<dynamics>` gets [`DEFAULT_DAMPING`] and
 //!   [`DEFAULT_FRICTION`] (rapier3d-urdf ignores `<dynamics>`: the simulator
 //!   applies these itself);
-//! - a moving link without mass gets [`DEFAULT_MASS_KG`].
+//! - a `<limit>` without `velocity` or `effort` (PartNet-Mobility writes
+//!   only `lower` and `upper`) gets 0 for them: actaim never reads them, and
+//!   urdf-rs would otherwise refuse the file;
+//! - a moving link without `<inertial>` keeps mass 0 here; the simulator
+//!   gives it the mass of its collision volume at
+//!   [`DEFAULT_DENSITY_KG_PER_M3`] (objects are plain data: volumes of
+//!   meshes need the meshes' convex decomposition, which lives there);
+//! - a collision shape without a name takes the name of the visual that uses
+//!   the same mesh, less PartNet-Mobility's `-N` suffix (`handle-32` ->
+//!   `handle`): tests and scripted searches look for handles by name.
 
 use std::collections::{HashMap, HashSet};
 use std::f32::consts::PI;
@@ -20,14 +29,16 @@ use glam::Vec3;
 
 use crate::Category;
 use crate::error::{Error, Result};
+use crate::placement::{Front, Placement, placement_of};
 use crate::spec::{Geometry, JointKind, JointSpec, LinkSpec, ObjectSpec, Origin, ShapeSpec};
 
 /// Damping given to joints whose URDF has no `<dynamics>`.
 pub const DEFAULT_DAMPING: f32 = 2.0;
 /// Friction given to joints whose URDF has no `<dynamics>`.
 pub const DEFAULT_FRICTION: f32 = 0.2;
-/// Mass given to moving links whose URDF has no (or a zero) mass.
-pub const DEFAULT_MASS_KG: f32 = 1.0;
+/// Density that gives a moving link without `<inertial>` its mass (from its
+/// collision volume, in the simulator): wood, like the library's panels.
+pub const DEFAULT_DENSITY_KG_PER_M3: f32 = crate::parts::WOOD_KG_PER_M3;
 
 /// A URDF that passed validation.
 #[derive(Clone, Debug)]
@@ -38,10 +49,19 @@ pub struct UrdfObject {
     pub robot: urdf_rs::Robot,
     /// Where mesh file names are resolved.
     pub mesh_dir: PathBuf,
+    /// How to stand it in our convention; `None` when it is in it already
+    /// (a library object's spec).
+    pub placement: Option<Placement>,
 }
 
 /// Reads and validates a URDF file; meshes resolve relative to its folder.
+/// Its front is chosen by the rule of [`crate::placement`].
 pub fn load_urdf(path: &Path) -> Result<UrdfObject> {
+    load_urdf_facing(path, None)
+}
+
+/// [`load_urdf`], with the front given (`None`: by the rule).
+pub fn load_urdf_facing(path: &Path, front: Option<Front>) -> Result<UrdfObject> {
     let xml = std::fs::read_to_string(path).map_err(|cause| Error::Io {
         path: path.to_path_buf(),
         cause,
@@ -50,7 +70,11 @@ pub fn load_urdf(path: &Path) -> Result<UrdfObject> {
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    parse_urdf(&xml, path, &mesh_dir)
+    let mut urdf = parse_urdf(&xml, path, &mesh_dir)?;
+    if let Some(front) = front {
+        urdf.placement = Some(placement_of(&urdf.robot, Some(front)));
+    }
+    Ok(urdf)
 }
 
 /// Validates URDF text. `path` only names the source in errors.
@@ -61,12 +85,14 @@ pub fn parse_urdf(xml: &str, path: &Path, mesh_dir: &Path) -> Result<UrdfObject>
         message,
     };
     check_joint_types(xml).map_err(|(e, m)| err(e, m))?;
-    let mut robot = urdf_rs::read_from_string(xml)
+    let xml = fill_limit_attributes(xml);
+    let mut robot = urdf_rs::read_from_string(&xml)
         .map_err(|e| err("robot".into(), format!("malformed URDF: {e}")))?;
     if robot.links.is_empty() {
         return Err(err("robot".into(), "no <link> elements".into()));
     }
     let root = check_tree(&robot).map_err(|(e, m)| err(e, m))?;
+    let placement = placement_of(&robot, None);
     // Root first: rapier3d-urdf and our spec both want the base at index 0.
     let root_index = robot.links.iter().position(|l| l.name == root).unwrap_or(0);
     let root_link = robot.links.remove(root_index);
@@ -75,15 +101,73 @@ pub fn parse_urdf(xml: &str, path: &Path, mesh_dir: &Path) -> Result<UrdfObject>
     for joint in &mut robot.joints {
         clean_joint(joint).map_err(|m| err(format!("joint '{}'", joint.name), m))?;
     }
-    for (i, link) in robot.links.iter_mut().enumerate() {
-        clean_link(link, i == 0, mesh_dir).map_err(|m| err(format!("link '{}'", link.name), m))?;
+    for link in &mut robot.links {
+        clean_link(link, mesh_dir).map_err(|m| err(format!("link '{}'", link.name), m))?;
     }
+    name_collisions_after_visuals(&mut robot);
     let spec = robot_to_spec(&robot);
     Ok(UrdfObject {
         spec,
         robot,
         mesh_dir: mesh_dir.to_path_buf(),
+        placement: Some(placement),
     })
+}
+
+/// `<limit lower=".." upper=".."/>` with ` velocity="0"` and ` effort="0"`
+/// added where missing (urdf-rs requires `velocity`; PartNet-Mobility never
+/// writes it). Only `<limit` tags change; the rest is kept byte for byte.
+fn fill_limit_attributes(xml: &str) -> String {
+    let mut out = String::with_capacity(xml.len() + 64);
+    let mut rest = xml;
+    while let Some(start) = rest.find("<limit") {
+        let after = &rest[start + "<limit".len()..];
+        let is_tag = after.starts_with(|c: char| c.is_whitespace() || c == '/' || c == '>');
+        let Some(end) = after.find('>').filter(|_| is_tag) else {
+            out.push_str(&rest[..start + "<limit".len()]);
+            rest = after;
+            continue;
+        };
+        let tag = &after[..end];
+        let (body, close) = match tag.strip_suffix('/') {
+            Some(body) => (body, "/"),
+            None => (tag, ""),
+        };
+        out.push_str(&rest[..start]);
+        out.push_str("<limit");
+        out.push_str(body);
+        for key in ["velocity", "effort"] {
+            if attribute(&format!(" {tag}"), key).is_none() {
+                out.push_str(&format!(" {key}=\"0\""));
+            }
+        }
+        out.push_str(close);
+        rest = &after[end..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Gives each unnamed collision the name of the visual with the same mesh
+/// (see the module doc), so that a part's role (`handle`) survives.
+fn name_collisions_after_visuals(robot: &mut urdf_rs::Robot) {
+    for link in &mut robot.links {
+        for c in link.collision.iter_mut().filter(|c| c.name.is_none()) {
+            let urdf_rs::Geometry::Mesh { filename, .. } = &c.geometry else {
+                continue;
+            };
+            let named = link.visual.iter().find(|v| {
+                matches!(&v.geometry, urdf_rs::Geometry::Mesh { filename: f, .. } if f == filename)
+            });
+            if let Some(name) = named.and_then(|v| v.name.as_deref()) {
+                let stem = match name.rsplit_once('-') {
+                    Some((stem, n)) if !stem.is_empty() && n.parse::<u32>().is_ok() => stem,
+                    _ => name,
+                };
+                c.name = Some(stem.to_string());
+            }
+        }
+    }
 }
 
 /// urdf-rs rejects an unknown joint type with a serde message that does not
@@ -266,39 +350,55 @@ fn clean_joint(joint: &mut urdf_rs::Joint) -> std::result::Result<(), String> {
     Ok(())
 }
 
-fn clean_link(
-    link: &mut urdf_rs::Link,
-    is_root: bool,
-    mesh_dir: &Path,
-) -> std::result::Result<(), String> {
-    for (i, c) in link.collision.iter().enumerate() {
-        let what = c.name.clone().unwrap_or_else(|| format!("collision #{i}"));
-        if !finite(&c.origin.xyz) || !finite(&c.origin.rpy) {
+fn clean_link(link: &mut urdf_rs::Link, mesh_dir: &Path) -> std::result::Result<(), String> {
+    let collisions = link
+        .collision
+        .iter_mut()
+        .map(|c| ("collision", &c.name, &c.origin, &mut c.geometry));
+    let visuals = link
+        .visual
+        .iter_mut()
+        .map(|v| ("visual", &v.name, &v.origin, &mut v.geometry));
+    for (i, (kind, name, origin, geometry)) in collisions.chain(visuals).enumerate() {
+        let what = name.clone().unwrap_or_else(|| format!("{kind} #{i}"));
+        if !finite(&origin.xyz) || !finite(&origin.rpy) {
             return Err(format!("{what}: origin is not finite"));
         }
-        check_geometry(&c.geometry, mesh_dir).map_err(|m| format!("{what}: {m}"))?;
+        check_geometry(geometry, mesh_dir).map_err(|m| format!("{what}: {m}"))?;
     }
+    // A root's mass never matters (it is fixed); a moving link's 0 is
+    // filled in by the simulator (see the module doc).
     let mass = link.inertial.mass.value;
     if !mass.is_finite() || mass < 0.0 {
         return Err(format!("mass {mass} is not a finite non-negative number"));
     }
-    if !is_root && mass <= 0.0 {
-        tracing::warn!(link = %link.name, "no mass in URDF; using {DEFAULT_MASS_KG} kg");
-        link.inertial.mass.value = f64::from(DEFAULT_MASS_KG);
-        let i = 0.01 * f64::from(DEFAULT_MASS_KG);
-        link.inertial.inertia = urdf_rs::Inertia {
-            ixx: i,
-            iyy: i,
-            izz: i,
-            ixy: 0.0,
-            ixz: 0.0,
-            iyz: 0.0,
-        };
-    }
     Ok(())
 }
 
-fn check_geometry(g: &urdf_rs::Geometry, mesh_dir: &Path) -> std::result::Result<(), String> {
+/// Where a mesh file name points: relative to the URDF's folder, or for
+/// `package://PKG/rest` the folder's `rest` (a PartNet-Mobility or exported
+/// ROS folder is its own package), else `rest` beside the folder; `file://`
+/// is a plain path.
+pub fn resolve_mesh(mesh_dir: &Path, filename: &str) -> PathBuf {
+    if let Some(path) = filename.strip_prefix("file://") {
+        return PathBuf::from(path);
+    }
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let inside = rest.split_once('/').map_or(rest, |(_, r)| r);
+        let candidates = [
+            mesh_dir.join(inside),
+            mesh_dir.join(rest),
+            mesh_dir.parent().unwrap_or(mesh_dir).join(rest),
+        ];
+        let found = candidates.iter().find(|p| p.is_file());
+        return found.unwrap_or(&candidates[0]).clone();
+    }
+    mesh_dir.join(filename)
+}
+
+/// Checks a geometry; a mesh's file name is rewritten to the resolved path
+/// (see [`resolve_mesh`]) so that every later reader finds the same file.
+fn check_geometry(g: &mut urdf_rs::Geometry, mesh_dir: &Path) -> std::result::Result<(), String> {
     let positive = |x: f64| x.is_finite() && x > 0.0;
     match g {
         urdf_rs::Geometry::Box { size } if size.0.iter().all(|&s| positive(s)) => Ok(()),
@@ -315,12 +415,14 @@ fn check_geometry(g: &urdf_rs::Geometry, mesh_dir: &Path) -> std::result::Result
             if !lower.ends_with(".obj") {
                 return Err(format!("mesh '{filename}': only OBJ meshes are supported"));
             }
-            let full = mesh_dir.join(filename);
-            if full.is_file() {
-                Ok(())
-            } else {
-                Err(format!("mesh file '{}' not found", full.display()))
+            let full = resolve_mesh(mesh_dir, filename);
+            if !full.is_file() {
+                return Err(format!("mesh file '{}' not found", full.display()));
             }
+            if filename.contains("://") {
+                *filename = full.to_string_lossy().into_owned();
+            }
+            Ok(())
         }
         other => Err(format!("degenerate geometry {other:?}")),
     }

@@ -199,3 +199,139 @@ fn nan_limits_and_cycles_are_refused() {
     ));
     assert!(msg.contains("cycle"), "{msg}");
 }
+
+/// A two-link object as PartNet-Mobility writes it: an empty `base`, the
+/// dataset's root rotation, `<limit>` without velocity or effort, no
+/// `<inertial>`, an unnamed collision beside a named visual.
+fn partnet_like(dir: &Path, mesh: &str) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir.join("textured_objs")).unwrap();
+    std::fs::write(
+        dir.join("textured_objs/original-1.obj"),
+        "mtllib original-1.mtl\no a\nusemtl m\nv 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("textured_objs/original-1.mtl"),
+        "newmtl m\nmap_Kd ../images/texture_0.png\n",
+    )
+    .unwrap();
+    let xml = format!(
+        r#"<?xml version="1.0" ?>
+<robot name="partnet_abc">
+	<link name="base"/>
+	<link name="link_0">
+		<visual name="handle-32"><origin xyz="0 0 0"/><geometry><mesh filename="{mesh}"/></geometry></visual>
+		<collision><origin xyz="0 0 0"/><geometry><mesh filename="{mesh}"/></geometry></collision>
+	</link>
+	<joint name="joint_0" type="prismatic">
+		<origin xyz="0 0 0"/>
+		<axis xyz="0 0 1"/>
+		<child link="link_0"/>
+		<parent link="link_1"/>
+		<limit lower="0" upper="0.6"/>
+	</joint>
+	<link name="link_1">
+		<visual name="shelf-4"><origin xyz="0 0 0"/><geometry><mesh filename="{mesh}"/></geometry></visual>
+		<collision><origin xyz="0 0 0"/><geometry><mesh filename="{mesh}"/></geometry></collision>
+	</link>
+	<joint name="joint_1" type="fixed">
+		<origin rpy="1.570796326794897 0 -1.570796326794897" xyz="0 0 0"/>
+		<child link="link_1"/>
+		<parent link="base"/>
+	</joint>
+</robot>
+"#
+    );
+    let path = dir.join("mobility.urdf");
+    std::fs::write(&path, xml).unwrap();
+    path
+}
+
+#[test]
+fn a_partnet_mobility_urdf_loads_as_the_dataset_writes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let urdf = load_urdf(&partnet_like(dir.path(), "textured_objs/original-1.obj")).unwrap();
+    let spec = &urdf.spec;
+    assert_eq!(spec.links[0].name, "base", "the root comes first");
+    assert_eq!(spec.dof_count(), 1);
+    let j = spec.dofs().next().unwrap();
+    assert_eq!((j.kind, j.lower, j.upper), (JointKind::Prismatic, 0.0, 0.6));
+    // No <inertial>: mass 0 here, filled in by the simulator from volume.
+    assert_eq!(spec.link("link_0").unwrap().mass_kg, 0.0);
+    // The collision takes its visual's name, less the `-N` suffix.
+    assert_eq!(spec.link("link_0").unwrap().shapes[0].name, "handle");
+    assert_eq!(spec.link("link_1").unwrap().shapes[0].name, "shelf");
+    let placement = urdf.placement.unwrap();
+    assert_eq!(placement.front, actaim_objects::Front::MinusX);
+    assert_eq!(placement.rule, "partnet-mobility");
+    // The root joint's rotation is kept as written.
+    let root = spec.joints.iter().find(|j| j.parent == "base").unwrap();
+    assert!((root.origin.rpy.x - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+    assert!((root.origin.rpy.z + std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+}
+
+#[test]
+fn package_paths_resolve_inside_the_object_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let folder = dir.path().join("obj_1");
+    let path = partnet_like(&folder, "package://obj_1/textured_objs/original-1.obj");
+    let urdf = load_urdf(&path).unwrap();
+    let urdf_rs::Geometry::Mesh { filename, .. } = &urdf.robot.links[1].collision[0].geometry
+    else {
+        panic!("a mesh");
+    };
+    assert!(Path::new(filename).is_file(), "{filename}");
+    let missing = partnet_like(&folder, "package://obj_1/textured_objs/nope.obj");
+    let msg = load_urdf(&missing).unwrap_err().to_string();
+    assert!(
+        msg.contains("nope.obj") && msg.contains("not found"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn our_own_urdfs_keep_their_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = all_objects().remove(0);
+    let urdf = load_urdf(&export_urdf(&spec, dir.path()).unwrap()).unwrap();
+    let placement = urdf.placement.unwrap();
+    assert_eq!(placement.front, actaim_objects::Front::PlusX);
+    assert_eq!(placement.rule, "default");
+}
+
+#[test]
+fn a_missing_visual_mesh_is_named() {
+    let xml = r#"<robot name="r"><link name="base"><visual name="panel"><geometry><mesh filename="textured_objs/v.obj"/></geometry></visual></link></robot>"#;
+    let msg = err_of(xml);
+    assert!(
+        msg.contains("link 'base'") && msg.contains("panel") && msg.contains("v.obj"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_folder_of_objects_lists_with_categories_from_meta_json() {
+    use actaim_objects::folder::{scan_folder, summarize_folder};
+    let dir = tempfile::tempdir().unwrap();
+    partnet_like(&dir.path().join("200"), "textured_objs/original-1.obj");
+    partnet_like(&dir.path().join("100"), "textured_objs/original-1.obj");
+    std::fs::write(
+        dir.path().join("100/meta.json"),
+        r#"{"anno_id": "100", "model_cat": "StorageFurniture"}"#,
+    )
+    .unwrap();
+    std::fs::create_dir_all(dir.path().join("notes")).unwrap();
+    let objects = scan_folder(dir.path()).unwrap();
+    let ids: Vec<&str> = objects.iter().map(|o| o.id.as_str()).collect();
+    assert_eq!(ids, ["100", "200"], "by id; a folder without URDF skipped");
+    assert_eq!(
+        objects[0].category(),
+        Some(actaim_objects::Category::StorageFurniture)
+    );
+    assert_eq!(objects[1].model_cat, None);
+    let rows = summarize_folder(dir.path()).unwrap();
+    assert_eq!((rows[0].dofs, rows[0].modes, rows[0].meshes), (1, 2, 4));
+    let empty = tempfile::tempdir().unwrap();
+    let msg = scan_folder(empty.path()).unwrap_err().to_string();
+    assert!(msg.contains("no object folders"), "{msg}");
+}

@@ -161,3 +161,84 @@ pub fn run_sim_bench(budget: Duration) -> Result<SimBenchReport> {
         })
     })
 }
+
+/// What `actaim bench urdf` measures for one URDF file.
+#[derive(Clone, Debug, Serialize)]
+pub struct UrdfBench {
+    /// The object's name.
+    pub object: String,
+    /// Collision mesh elements.
+    pub collision_meshes: usize,
+    /// Visual items the camera renders.
+    pub visual_items: usize,
+    /// Seconds of the first load into an empty convex cache (decomposes
+    /// every mesh: the baseline).
+    pub cold_load_s: f64,
+    /// Median seconds of later loads from that cache.
+    pub warm_load_s: f64,
+    /// Median seconds of a load with the cache disabled (every mesh
+    /// decomposed again, as before the cache existed).
+    pub uncached_load_s: f64,
+    /// Milliseconds per 128x128 depth image of view 2, closed.
+    pub depth128_ms: f64,
+}
+
+/// Loads `path` cold, warm (`repeats` times) and uncached (once), on one
+/// thread, and times a depth image of it.
+pub fn run_urdf_bench(
+    path: &std::path::Path,
+    front: Option<actaim_objects::Front>,
+    repeats: usize,
+) -> Result<UrdfBench> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| Error::InvalidConfig(format!("thread pool: {e}")))?;
+    pool.install(|| {
+        let config = SimConfig::default();
+        let urdf = actaim_objects::urdf_import::load_urdf_facing(path, front)?;
+        let dir =
+            tempfile::tempdir().map_err(|e| Error::InvalidConfig(format!("temp dir: {e}")))?;
+        let cache = crate::ConvexCache::in_dir(dir.path());
+        let load = |cache: &crate::ConvexCache| -> Result<(f64, ObjectModel)> {
+            let t = Instant::now();
+            let m = ObjectModel::from_urdf_with_cache(&urdf, &config, cache)?;
+            Ok((t.elapsed().as_secs_f64(), m))
+        };
+        let (cold_load_s, model) = load(&cache)?;
+        let mut warm = Vec::new();
+        for _ in 0..repeats.max(1) {
+            warm.push(load(&cache)?.0);
+        }
+        let (uncached_load_s, _) = load(&crate::ConvexCache::disabled())?;
+        let observe = ObserveConfig::default();
+        let framing = Framing::of(&model, &config, &observe)?;
+        let scene = Scene::new(&model, 0, &config)?;
+        let images = 20;
+        let t = Instant::now();
+        for _ in 0..images {
+            std::hint::black_box(render_view(&scene, &framing, 2, &observe, false)?);
+        }
+        let depth128_ms = 1e3 * t.elapsed().as_secs_f64() / f64::from(images);
+        Ok(UrdfBench {
+            object: model.spec.name.clone(),
+            collision_meshes: urdf
+                .robot
+                .links
+                .iter()
+                .flat_map(|l| &l.collision)
+                .filter(|c| matches!(c.geometry, urdf_rs::Geometry::Mesh { .. }))
+                .count(),
+            visual_items: scene.render_scene(false).items.len(),
+            cold_load_s,
+            warm_load_s: median(&mut warm),
+            uncached_load_s,
+            depth128_ms,
+        })
+    })
+}
+
+fn median(xs: &mut [f64]) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs.get(xs.len() / 2).copied().unwrap_or(f64::NAN)
+}

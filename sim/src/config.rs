@@ -41,6 +41,13 @@ pub struct SimConfig {
     /// Contact stiffness (natural frequency, Hz): 120-240 keeps finger
     /// penetration under 1 mm (stack-facts).
     pub contact_natural_frequency_hz: f32,
+    /// Solver iterations per step for objects with mesh colliders (imported
+    /// URDFs); the library's primitive objects keep rapier's 4. A mesh part
+    /// touches the gripper through many convex hulls at once, and with 4
+    /// iterations the contacts won over the joint limits: a PartNet-Mobility
+    /// door pushed inwards swung 0.3 rad past its lower limit (0.5 rad, and a
+    /// drawer 0.14 m, on 40147). With 8 the limits held on both fixtures.
+    pub mesh_solver_iterations: usize,
 }
 
 impl Default for SimConfig {
@@ -58,6 +65,7 @@ impl Default for SimConfig {
             finger_friction: 1.5,
             object_friction: 1.0,
             contact_natural_frequency_hz: 120.0,
+            mesh_solver_iterations: 8,
         }
     }
 }
@@ -94,6 +102,12 @@ impl SimConfig {
                     "{name} must be >= 0, got {v}"
                 )));
             }
+        }
+        if !(1..=64).contains(&self.mesh_solver_iterations) {
+            return Err(Error::InvalidConfig(format!(
+                "mesh_solver_iterations must be 1-64, got {}",
+                self.mesh_solver_iterations
+            )));
         }
         if self.dt_s > 0.05 {
             return Err(Error::InvalidConfig(format!(

@@ -10,7 +10,8 @@
 //!
 //! # Layout
 //! - [`config`]: rates, distances, speeds, forces.
-//! - [`model`]: an object loaded once ([`ObjectModel`]).
+//! - [`model`]: an object loaded once ([`ObjectModel`]); its meshes'
+//!   shapes (`meshes`) and their [`convex_cache`].
 //! - [`scene`]: a world with the object in one state ([`Scene`]).
 //! - [`gripper`]: the floating Franka-like hand.
 //! - [`action`], [`episode`]: the primitive and [`execute`].
@@ -21,9 +22,11 @@
 pub mod action;
 pub mod bench;
 pub mod config;
+pub mod convex_cache;
 pub mod episode;
 pub mod error;
 pub mod gripper;
+mod meshes;
 pub mod model;
 pub mod observe;
 pub mod random_policy;
@@ -31,6 +34,7 @@ pub mod scene;
 
 pub use action::{Action, ActionError};
 pub use config::SimConfig;
+pub use convex_cache::ConvexCache;
 pub use episode::{Outcome, execute};
 pub use error::{Error, Result};
 pub use model::ObjectModel;

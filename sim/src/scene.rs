@@ -9,6 +9,7 @@ use rapier3d_urdf::UrdfMultibodyOptions;
 use crate::config::SimConfig;
 use crate::error::{Error, Result};
 use crate::gripper::Gripper;
+use crate::meshes::Placed;
 use crate::model::ObjectModel;
 
 pub use actaim_camera::LABEL_GRIPPER;
@@ -45,12 +46,44 @@ pub struct Scene {
     dofs: Vec<Dof>,
     /// Object colliders with their pixel labels.
     object_colliders: Vec<(ColliderHandle, u16)>,
+    /// What the camera sees when the model has visual meshes: per object
+    /// body, its label and its visual shapes in the body frame (empty: the
+    /// colliders are seen).
+    visuals: Vec<(RigidBodyHandle, u16, Vec<Placed>)>,
+    /// The body of each spec link.
+    link_bodies: Vec<(usize, RigidBodyHandle)>,
     /// For each object collider: (spec link index, spec shape index), the
     /// shape index only where a shape maps to exactly one collider.
     collider_sources: Vec<(usize, Option<usize>)>,
     pub(crate) gripper: Option<Gripper>,
     pub(crate) config: SimConfig,
     name: String,
+    /// Whether joint limits are held by [`Self::hold_limits`] (objects with
+    /// mesh colliders).
+    hard_limits: bool,
+}
+
+/// Fixes the root of the multibody holding `root` at `pose` and moves
+/// every link after it.
+fn place_root(world: &mut PhysicsWorld, root: Option<RigidBodyHandle>, pose: Pose) {
+    let Some(root) = root else { return };
+    if let Some(body) = world.bodies.get_mut(root) {
+        body.set_position(pose, false);
+    }
+    let Some(id) = world.multibody_joints.rigid_body_link(root).copied() else {
+        return;
+    };
+    let Some(mb) = world.multibody_joints.get_multibody_mut(id.multibody) else {
+        return;
+    };
+    // The first pass settles the root's joint type (a new multibody's root
+    // starts free and becomes fixed here, at its old pose); then fix it at
+    // `pose`.
+    mb.forward_kinematics(&world.bodies, true);
+    let fixed = FixedJointBuilder::new().local_frame1(pose).build();
+    mb.root_mut().joint = MultibodyJoint::new(fixed.into(), false);
+    mb.forward_kinematics(&world.bodies, false);
+    mb.update_rigid_bodies(&mut world.bodies, false);
 }
 
 impl Scene {
@@ -92,6 +125,9 @@ impl Scene {
             Vector::ZERO
         };
         world.integration_parameters.dt = config.dt_s;
+        if model.has_mesh_colliders {
+            world.integration_parameters.num_solver_iterations = config.mesh_solver_iterations;
+        }
         world
             .integration_parameters
             .contact_softness
@@ -103,6 +139,15 @@ impl Scene {
             &mut world.multibody_joints,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
+        // The multibody's root sits where the model was placed; rapier
+        // roots it at the identity whatever its body's pose.
+        if model.world_from_urdf != Pose::IDENTITY {
+            place_root(
+                &mut world,
+                handles.links.first().map(|l| l.body),
+                model.world_from_urdf,
+            );
+        }
         // Mass properties are otherwise only computed at the first step.
         for link in &handles.links {
             if let Some(body) = world.bodies.get_mut(link.body) {
@@ -111,9 +156,15 @@ impl Scene {
         }
         let mut object_colliders = Vec::new();
         let mut collider_sources = Vec::new();
+        let mut visuals = Vec::new();
+        let mut link_bodies = Vec::new();
         for (robot_link, link) in handles.links.iter().enumerate() {
             let spec_link = model.link_of_robot_link[robot_link];
+            link_bodies.push((spec_link, link.body));
             let label = LABEL_FIRST_LINK.saturating_add(spec_link.min(u16::MAX as usize) as u16);
+            if let Some(seen) = model.visuals.as_ref().and_then(|v| v.get(robot_link)) {
+                visuals.push((link.body, label, seen.clone()));
+            }
             let one_to_one = link.colliders.len() == model.spec.links[spec_link].shapes.len();
             for (i, c) in link.colliders.iter().enumerate() {
                 object_colliders.push((c.handle, label));
@@ -136,10 +187,13 @@ impl Scene {
             world,
             dofs,
             object_colliders,
+            visuals,
+            link_bodies,
             collider_sources,
             gripper: None,
             config: config.clone(),
             name: model.spec.name.clone(),
+            hard_limits: model.has_mesh_colliders,
         };
         // rapier3d-urdf ignores <dynamics>: apply damping and friction here.
         for (dof, spec) in scene.dofs.clone().iter().zip(&dof_specs) {
@@ -251,6 +305,46 @@ impl Scene {
     /// Advances the simulation by one step.
     pub(crate) fn step(&mut self) {
         self.world.step();
+        if self.hard_limits {
+            self.hold_limits();
+        }
+    }
+
+    /// Puts every DoF past a limit back on it, at rest along that DoF.
+    ///
+    /// For objects with mesh colliders only: the gripper's palm is
+    /// kinematic, and pushing a closed part of many convex hulls against its
+    /// limit is a contest the solver's soft joint limit loses (a pushed
+    /// PartNet-Mobility door swung 0.4 rad past it, even at 8 solver
+    /// iterations): the limit is a hard stop here, and the palm sinks into
+    /// the part instead, as into any immovable obstacle. The library's
+    /// objects never needed it, and their simulation stays as it was.
+    fn hold_limits(&mut self) {
+        let positions = self.positions();
+        for (dof, q) in self.dofs.iter().zip(positions) {
+            let held = q.clamp(dof.lower, dof.upper);
+            if held == q || !q.is_finite() {
+                continue;
+            }
+            let world = &mut self.world;
+            let Some(link_id) = world.multibody_joints.rigid_body_link(dof.body).copied() else {
+                continue;
+            };
+            let Some(mb) = world.multibody_joints.get_multibody_mut(link_id.multibody) else {
+                continue;
+            };
+            let Some(assembly) = mb.link_mut(link_id.id).map(|link| {
+                link.joint.apply_displacement(&[held - q]);
+                link.assembly_id()
+            }) else {
+                continue;
+            };
+            if let Some(v) = mb.generalized_velocity_mut().get_mut(assembly) {
+                *v = 0.0;
+            }
+            mb.forward_kinematics(&world.bodies, false);
+            mb.update_rigid_bodies(&mut world.bodies, false);
+        }
     }
 
     /// Whether any gripper collider touches the object.
@@ -287,20 +381,35 @@ impl Scene {
         })
     }
 
-    /// What the camera sees: the object, and the gripper if asked and present.
+    /// What the camera sees: the object (its visual meshes, else its
+    /// colliders), and the gripper if asked and present.
     pub fn render_scene(&self, with_gripper: bool) -> RenderScene {
-        let mut items: Vec<RenderItem> = self
-            .object_colliders
-            .iter()
-            .filter_map(|&(h, label)| {
-                let (pose, c) = self.collider_pose(h)?;
-                Some(RenderItem {
-                    shape: c.shared_shape().clone(),
-                    world_from_shape: pose,
-                    label,
+        let mut items: Vec<RenderItem> = if self.visuals.is_empty() {
+            self.object_colliders
+                .iter()
+                .filter_map(|&(h, label)| {
+                    let (pose, c) = self.collider_pose(h)?;
+                    Some(RenderItem {
+                        shape: c.shared_shape().clone(),
+                        world_from_shape: pose,
+                        label,
+                    })
                 })
-            })
-            .collect();
+                .collect()
+        } else {
+            self.visuals
+                .iter()
+                .filter_map(|(body, label, seen)| {
+                    let at = *self.world.bodies.get(*body)?.position();
+                    Some(seen.iter().map(move |(local, shape)| RenderItem {
+                        shape: shape.clone(),
+                        world_from_shape: at * *local,
+                        label: *label,
+                    }))
+                })
+                .flatten()
+                .collect()
+        };
         if with_gripper && let Some(g) = &self.gripper {
             items.extend(g.colliders().iter().filter_map(|&h| {
                 let (pose, c) = self.collider_pose(h)?;
@@ -326,6 +435,28 @@ impl Scene {
             }
         }
         (min, max)
+    }
+
+    /// World-frame bounds of what the camera sees of the object (its visual
+    /// meshes, else its colliders).
+    pub fn seen_bounds(&self) -> (Vec3, Vec3) {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for item in self.render_scene(false).items {
+            let aabb = item.shape.compute_aabb(&item.world_from_shape);
+            min = min.min(aabb.mins);
+            max = max.max(aabb.maxs);
+        }
+        (min, max)
+    }
+
+    /// World poses of every object link (spec link index, pose), ground
+    /// truth: for tests.
+    pub fn link_poses(&self) -> Vec<(usize, Pose)> {
+        self.link_bodies
+            .iter()
+            .filter_map(|&(link, body)| Some((link, *self.world.bodies.get(body)?.position())))
+            .collect()
     }
 
     /// Limits of each DoF as rapier enforces them (rad or m): for checking

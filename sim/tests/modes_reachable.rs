@@ -136,12 +136,26 @@ fn check_category(category: Category) {
     for instance in 0..INSTANCES_PER_CATEGORY {
         let spec = object(category, instance).unwrap();
         let model = ObjectModel::from_spec(&spec, &config).unwrap();
+        failures.extend(unreachable_modes(&model, &config));
+    }
+    assert!(
+        failures.is_empty(),
+        "unreachable modes:\n{}",
+        failures.join("\n")
+    );
+}
+
+/// The modes of `model` the scripted search cannot achieve.
+fn unreachable_modes(model: &ObjectModel, config: &SimConfig) -> Vec<String> {
+    let spec = &model.spec;
+    let mut failures = Vec::new();
+    {
         for mode in all_modes(model.dof_count()) {
             let state = best_state(mode);
-            let probe = Scene::new(&model, state, &config).unwrap();
-            let cands = candidates(&probe, &spec, mode);
+            let probe = Scene::new(model, state, config).unwrap();
+            let cands = candidates(&probe, spec, mode);
             let tried = cands.iter().take(150).position(|a| {
-                let mut scene = Scene::new(&model, state, &config).unwrap();
+                let mut scene = Scene::new(model, state, config).unwrap();
                 execute(&mut scene, a).is_ok_and(|o| o.mode == Some(mode))
             });
             if std::env::var("MODES_DEBUG").is_ok() {
@@ -156,6 +170,43 @@ fn check_category(category: Category) {
                 failures.push(format!("{} state {state} mode {mode}", spec.name));
             }
         }
+    }
+    failures
+}
+
+#[test]
+fn a_partnet_mobility_style_cabinet_has_every_mode_reachable() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = actaim_objects::testing::write_partnet_like_cabinet(dir.path(), "7001").unwrap();
+    let config = SimConfig::default();
+    let model = ObjectModel::from_urdf_file(&path, &config).unwrap();
+    let failures = unreachable_modes(&model, &config);
+    assert!(
+        failures.is_empty(),
+        "unreachable modes:\n{}",
+        failures.join("\n")
+    );
+}
+
+/// By hand, on real files: `ACTAIM_URDF_DIR=DIR cargo test --release -p
+/// actaim-sim --test modes_reachable -- --ignored` searches every object of
+/// a PartNet-Mobility folder (e.g. ../shared/fixtures/partnet-mobility).
+#[test]
+#[ignore = "needs ACTAIM_URDF_DIR, a folder of real objects"]
+fn every_mode_of_a_folder_of_real_objects_is_reachable() {
+    let dir = std::env::var_os("ACTAIM_URDF_DIR").expect("set ACTAIM_URDF_DIR");
+    let config = SimConfig::default();
+    let mut failures = Vec::new();
+    for o in actaim_objects::folder::scan_folder(std::path::Path::new(&dir)).unwrap() {
+        let model = ObjectModel::from_urdf_file(&o.urdf, &config).unwrap();
+        let missed = unreachable_modes(&model, &config);
+        eprintln!(
+            "{}: {} of {} modes reachable",
+            o.id,
+            2 * model.dof_count() - missed.len(),
+            2 * model.dof_count()
+        );
+        failures.extend(missed.into_iter().map(|m| format!("{}: {m}", o.id)));
     }
     assert!(
         failures.is_empty(),

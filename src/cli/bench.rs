@@ -42,6 +42,21 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Loading one URDF on one core: into an empty convex cache, from the
+    /// cache, without it; and a depth image of it.
+    Urdf {
+        /// The URDF file (e.g. a PartNet-Mobility mobility.urdf).
+        urdf: std::path::PathBuf,
+        /// Where its front faces in its URDF frame (default: by the rule).
+        #[arg(long)]
+        front: Option<actaim_objects::Front>,
+        /// Loads from the cache to take the median of.
+        #[arg(long, default_value_t = 5)]
+        repeats: usize,
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// Episodes, depth images and TSDF fusion per second on one core.
     Sim {
         /// One JSON object instead of the table.
@@ -198,6 +213,52 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 "{} interactions per end-to-end run (process start and task set-up included)",
                 r.interactions_per_run
             );
+            Ok(())
+        }
+        BenchCommand::Urdf {
+            urdf,
+            front,
+            repeats,
+            json,
+        } => {
+            let r = actaim_sim::bench::run_urdf_bench(&urdf, front, repeats)?;
+            if json {
+                println!("{}", serde_json::to_string(&r)?);
+                return Ok(());
+            }
+            let mut t = Table::new();
+            t.load_preset(UTF8_FULL_CONDENSED);
+            t.set_header(["measure (one core)", "value", "target"]);
+            t.add_row([
+                format!("{}: collision meshes / visual items", r.object),
+                format!("{} / {}", r.collision_meshes, r.visual_items),
+                "-".into(),
+            ]);
+            t.add_row([
+                "first load, empty convex cache (s)".to_string(),
+                format!("{:.2}", r.cold_load_s),
+                "-".into(),
+            ]);
+            t.add_row([
+                "load from the cache, median (s)".to_string(),
+                format!(
+                    "{:.3} (x{:.0} faster than uncached)",
+                    r.warm_load_s,
+                    r.uncached_load_s / r.warm_load_s
+                ),
+                "<= 1".into(),
+            ]);
+            t.add_row([
+                "baseline: load without a cache (s)".to_string(),
+                format!("{:.2}", r.uncached_load_s),
+                "-".into(),
+            ]);
+            t.add_row([
+                "depth 128x128 of view 2 (ms)".to_string(),
+                format!("{:.2}", r.depth128_ms),
+                "-".into(),
+            ]);
+            println!("{t}");
             Ok(())
         }
         BenchCommand::Sim { json, seconds } => {

@@ -55,7 +55,10 @@ fn bench_campaign(tasks: usize) -> anyhow::Result<CampaignConfig> {
     c.max_batch = 16;
     c.sampler.actions_per_round = 24;
     let keys = c.task_keys()?;
-    let keep: Vec<actaim_objects::Category> = keys.iter().map(|k| k.category).collect();
+    let keep: Vec<actaim_objects::Category> = keys
+        .iter()
+        .filter_map(|k| k.category.parse().ok())
+        .collect();
     let mut cats = keep;
     cats.dedup();
     // Two instances x three states per category.

@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 use actaim_camera::{save_depth_colormap_png, save_depth_png16};
-use actaim_objects::Category;
+use actaim_objects::folder::summarize_folder;
 use actaim_objects::library::{all_objects, object, summaries};
 use actaim_objects::urdf_export::export_urdf;
+use actaim_objects::{Category, Front};
 use actaim_sim::{Framing, ObjectModel, ObserveConfig, Scene, SimConfig, observe};
 use clap::{Args, Subcommand};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
@@ -19,6 +20,10 @@ pub enum ObjectsCommand {
         /// One JSON array instead of the table.
         #[arg(long)]
         json: bool,
+        /// List a folder of your own URDF objects instead (one sub-folder
+        /// per object, PartNet-Mobility's layout).
+        #[arg(long)]
+        urdf_dir: Option<PathBuf>,
     },
     /// Render one object, state and view to a depth picture.
     Render(RenderArgs),
@@ -37,6 +42,11 @@ pub enum ObjectsCommand {
     LoadUrdf {
         /// The URDF file.
         path: PathBuf,
+        /// Where the object's front faces in its URDF frame (+x, -x, +y,
+        /// -y); default: by the rule of the placement docs (-x for
+        /// PartNet-Mobility, else +x).
+        #[arg(long)]
+        front: Option<Front>,
     },
 }
 
@@ -60,14 +70,18 @@ pub struct RenderArgs {
 
 pub fn run(cmd: ObjectsCommand) -> anyhow::Result<()> {
     match cmd {
-        ObjectsCommand::List { json } => list(json),
+        ObjectsCommand::List {
+            json,
+            urdf_dir: Some(dir),
+        } => list_folder(&dir, json),
+        ObjectsCommand::List { json, .. } => list(json),
         ObjectsCommand::Render(a) => render(&a),
         ObjectsCommand::ExportUrdf {
             category,
             instance,
             dir,
         } => export(category, instance, &dir),
-        ObjectsCommand::LoadUrdf { path } => load(&path),
+        ObjectsCommand::LoadUrdf { path, front } => load(&path, front),
     }
 }
 
@@ -107,6 +121,47 @@ fn list(json: bool) -> anyhow::Result<()> {
         "{} objects, {} with their states",
         rows.len(),
         rows.iter().map(|r| r.states as usize).sum::<usize>()
+    );
+    Ok(())
+}
+
+fn list_folder(dir: &std::path::Path, json: bool) -> anyhow::Result<()> {
+    let rows = summarize_folder(dir)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    let mut table = Table::new();
+    table.load_preset(UTF8_FULL_CONDENSED);
+    table.set_header([
+        "id",
+        "model_cat",
+        "category",
+        "links",
+        "meshes",
+        "dofs",
+        "modes",
+        "joints",
+    ]);
+    for r in &rows {
+        table.add_row([
+            r.id.clone(),
+            r.model_cat.clone(),
+            r.category.map_or("-".into(), |c| c.to_string()),
+            r.links.to_string(),
+            r.meshes.to_string(),
+            r.dofs.to_string(),
+            r.modes.to_string(),
+            r.joints.join(", "),
+        ]);
+    }
+    println!("{table}");
+    println!(
+        "{} objects, {} DoFs, {} modes in {}",
+        rows.len(),
+        rows.iter().map(|r| r.dofs).sum::<usize>(),
+        rows.iter().map(|r| r.modes).sum::<usize>(),
+        dir.display()
     );
     Ok(())
 }
@@ -159,9 +214,11 @@ fn export(
     Ok(())
 }
 
-fn load(path: &std::path::Path) -> anyhow::Result<()> {
+fn load(path: &std::path::Path, front: Option<Front>) -> anyhow::Result<()> {
     let sim = SimConfig::default();
-    let model = ObjectModel::from_urdf_file(path, &sim)?;
+    let started = std::time::Instant::now();
+    let model = ObjectModel::from_urdf_file_facing(path, front, &sim)?;
+    let load_s = started.elapsed().as_secs_f64();
     let scene = Scene::new(&model, 0, &sim)?;
     let spec = &model.spec;
     println!(
@@ -189,7 +246,27 @@ fn load(path: &std::path::Path) -> anyhow::Result<()> {
         ]);
     }
     println!("{table}");
-    let (lo, hi) = scene.object_bounds();
-    println!("bounds: {lo:.3} .. {hi:.3}");
+    let masses: Vec<String> = spec
+        .links
+        .iter()
+        .filter(|l| spec.joints.iter().any(|j| j.child == l.name && j.is_dof()))
+        .map(|l| format!("{} {:.2} kg", l.name, l.mass_kg))
+        .collect();
+    println!("moving links: {}", masses.join(", "));
+    if let Some(p) = &model.placement {
+        let t = model.world_from_urdf.translation;
+        println!(
+            "placement: front {} in the URDF frame ({} rule), turned {:.0} deg about z, shifted by ({:.3}, {:.3}, {:.3}) m",
+            p.front,
+            p.rule,
+            p.front.yaw_to_plus_x().to_degrees(),
+            t.x,
+            t.y,
+            t.z
+        );
+    }
+    let (lo, hi) = scene.seen_bounds();
+    println!("bounds (closed, as seen): {lo:.3} .. {hi:.3}");
+    println!("loaded in {load_s:.2} s");
     Ok(())
 }

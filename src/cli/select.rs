@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use actaim_objects::Category;
 use actaim_objects::library::object;
+use actaim_objects::{Category, Front};
 use actaim_sim::{ObjectModel, SimConfig};
 use anyhow::bail;
 use clap::Args;
@@ -22,6 +22,10 @@ pub struct ObjectArgs {
     /// folder's mobility.urdf).
     #[arg(long)]
     pub urdf: Option<PathBuf>,
+    /// With --urdf: where its front faces in the URDF frame (+x, -x, +y, -y;
+    /// default: -x for PartNet-Mobility, else +x).
+    #[arg(long, requires = "urdf")]
+    pub front: Option<Front>,
     /// Initial state (0-3; 0 is closed).
     #[arg(long, default_value_t = 0)]
     pub state: u32,
@@ -39,7 +43,9 @@ impl ObjectArgs {
                 Ok(ObjectModel::from_spec(&spec, config)?)
             }
             // The error names the file already.
-            (None, Some(path)) => Ok(ObjectModel::from_urdf_file(path, config)?),
+            (None, Some(path)) => Ok(ObjectModel::from_urdf_file_facing(
+                path, self.front, config,
+            )?),
             _ => bail!("name an object: --category C [--instance I], or --urdf PATH"),
         }
     }

@@ -49,14 +49,23 @@ pub struct Executed {
 impl TaskContext {
     /// Builds the task's scene and observation.
     pub fn new(task: &actaim_proto::v1::Task, settings: &CampaignSettings) -> Result<Self> {
-        let category: Category = task
-            .category
-            .parse()
-            .map_err(|e: String| Error::Protocol(format!("task {}: {e}", task.task_id)))?;
-        let spec = object(category, task.instance)?;
         let sim = &settings.worker.sim;
         let obs = &settings.worker.observe;
-        let model = ObjectModel::from_spec(&spec, sim)?;
+        let model = match &settings.objects {
+            // A folder object: the task names it by its id.
+            Some(source) => ObjectModel::from_urdf_file_facing(
+                &source.urdf_of(&task.object)?,
+                source.front,
+                sim,
+            )?,
+            None => {
+                let category: Category = task
+                    .category
+                    .parse()
+                    .map_err(|e: String| Error::Protocol(format!("task {}: {e}", task.task_id)))?;
+                ObjectModel::from_spec(&object(category, task.instance)?, sim)?
+            }
+        };
         let framing = Framing::of(&model, sim, obs)?;
         let scene = Scene::new(&model, task.state, sim)?;
         let view = task.view as usize;

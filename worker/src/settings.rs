@@ -2,6 +2,7 @@
 //! campaign (`worker` section), so that every worker of a campaign behaves
 //! the same.
 
+use actaim_objects::folder::FolderSource;
 use actaim_sim::{ObserveConfig, SimConfig};
 use serde::Deserialize;
 
@@ -20,6 +21,9 @@ pub struct CampaignSettings {
     pub relative_lambda: Option<f32>,
     /// Campaign name.
     pub campaign: String,
+    /// Where the objects come from when not from the library (a folder of
+    /// URDF objects, at the same path on every worker).
+    pub objects: Option<FolderSource>,
 }
 
 /// The campaign's `worker` section.
