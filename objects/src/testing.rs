@@ -13,6 +13,7 @@
 //! open at the front, a drawer on top sliding along +z (0-0.35 m) and a door
 //! below hinged at its left edge, opening outwards about -y (0-1.57 rad).
 
+use std::f32::consts::FRAC_PI_2;
 use std::fmt::Write as _;
 use std::io;
 use std::path::{Path, PathBuf};
@@ -27,7 +28,7 @@ pub const DRAWER_FLOOR_Y: f32 = 0.05;
 /// The drawer's rim (top of its sides), mesh y.
 pub const DRAWER_RIM_Y: f32 = 0.25;
 /// The root joint's rotation.
-pub const ROOT_RPY: [f32; 3] = [1.570_796_3, 0.0, -1.570_796_3];
+pub const ROOT_RPY: [f32; 3] = [FRAC_PI_2, 0.0, -FRAC_PI_2];
 /// Door hinge in the carcass frame (mesh frame).
 pub const HINGE: [f32; 3] = [-0.28, 0.0, 0.26];
 

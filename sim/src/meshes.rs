@@ -43,6 +43,9 @@ struct ObjFile {
 /// A mesh file and the scale it is used at.
 type FileKey = (PathBuf, [u32; 3]);
 
+/// A file read and decomposed: its hulls per sub-mesh.
+type Decomposed = (FileKey, ObjFile, Vec<Vec<Hull>>);
+
 /// Reads each mesh file once and builds the shapes of URDF elements.
 pub(crate) struct MeshShapes<'a> {
     mesh_dir: &'a Path,
@@ -80,7 +83,7 @@ impl<'a> MeshShapes<'a> {
             }
         }
         let cache = self.cache;
-        let done: Vec<Result<(FileKey, ObjFile, Vec<Vec<Hull>>)>> = wanted
+        let done: Vec<Result<Decomposed>> = wanted
             .into_par_iter()
             .map(|(link, key, scale)| {
                 let file = read_obj(&key.0, scale).map_err(|m| mesh_error(&key.0, &link, &m))?;
@@ -122,7 +125,7 @@ impl<'a> MeshShapes<'a> {
             .iter()
             .map(|(_, s)| s.mass_properties(1.0).mass())
             .sum();
-        if parts.is_empty() || !(volume > 0.0) {
+        if parts.is_empty() || volume.is_nan() || volume <= 0.0 {
             return Err(mesh_error(
                 &path,
                 link,
