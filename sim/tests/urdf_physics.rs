@@ -104,3 +104,16 @@ fn a_broken_mesh_is_an_error_naming_it() {
         "{msg}"
     );
 }
+
+#[test]
+fn a_mesh_without_area_is_an_error_naming_it() {
+    // Three collinear points: a triangle with no area, nothing to collide with.
+    let (_dir, path) = mesh_object("v 0 0 0\nv 0.1 0 0\nv 0.2 0 0\nf 1 2 3\n");
+    let msg = ObjectModel::from_urdf_file(&path, &SimConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("door.obj") && msg.contains("link 'door'") && msg.contains("degenerate"),
+        "{msg}"
+    );
+}
