@@ -158,6 +158,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         Some(p) => CampaignConfig::from_toml_file(p)?,
         None => CampaignConfig::embedded_pipeline()?,
     };
+    if config.folder_source().is_some() {
+        anyhow::bail!(
+            "campaign '{}' collects over a folder of URDF objects: the main job's evaluation covers only the library's test splits so far; run `actaim collect --campaign FILE` and `actaim train` on its shards instead",
+            config.name
+        );
+    }
     if let Some(seed) = a.eval.seed {
         config.seed = seed;
     }
