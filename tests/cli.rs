@@ -353,6 +353,76 @@ fn the_main_job_refuses_a_campaign_without_bootstrap_and_bad_eval_settings() {
     assert!(e.contains("train it first"), "{e}");
 }
 
+/// `actaim eval --campaign` over a folder campaign evaluates the folder's
+/// test splits (here the random baseline alone: no model is trained).
+#[test]
+fn eval_over_a_folder_campaign_tests_the_folders_objects() {
+    let dir = tempfile::tempdir().unwrap();
+    for id in ["100", "200", "300"] {
+        actaim_objects::testing::write_partnet_like_cabinet(&dir.path().join("objects"), id)
+            .unwrap();
+    }
+    let campaign = dir.path().join("folder.toml");
+    std::fs::write(
+        &campaign,
+        "name = \"folder\"\n[tasks]\nurdf_dir = \"objects\"\n[tasks.split]\ntest_objects = [\"300\"]\n",
+    )
+    .unwrap();
+    let run = dir.path().join("run");
+    let args = |campaign: &str| {
+        vec![
+            "eval".to_string(),
+            "--run".into(),
+            run.display().to_string(),
+            "--campaign".into(),
+            campaign.into(),
+            "--proposals".into(),
+            "4".into(),
+            "--per-category".into(),
+            "1".into(),
+        ]
+    };
+    let given = args(campaign.to_str().unwrap());
+    ok(&given.iter().map(String::as_str).collect::<Vec<_>>());
+    let text = std::fs::read_to_string(run.join("eval/outcomes.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let keys: Vec<(String, String, u64)> = v["results"]["table1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| {
+            let k = &o["key"];
+            (
+                k["split"].as_str().unwrap().to_string(),
+                k["object"].as_str().unwrap().to_string(),
+                k["state"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(keys.len(), 2, "{keys:?}");
+    assert_eq!(keys[0].0, "unseen_states");
+    assert!(keys[0].1 == "100" || keys[0].1 == "200", "{keys:?}");
+    assert_eq!(
+        (keys[1].0.as_str(), keys[1].1.as_str()),
+        ("unseen_instances", "300")
+    );
+    // The folder is recorded with the settings.
+    assert!(
+        v["config"]["selection"]["objects"]["source"]["dir"]
+            .as_str()
+            .unwrap()
+            .ends_with("objects")
+    );
+    // A folder campaign naming an object the folder lacks: named.
+    std::fs::write(
+        &campaign,
+        "name = \"folder\"\n[tasks]\nurdf_dir = \"objects\"\nobjects = [\"999\"]\n",
+    )
+    .unwrap();
+    let e = fails(&given.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(e.contains("'999'"), "{e}");
+}
+
 #[test]
 fn cluster_init_makes_a_private_token_once_and_keeps_it() {
     use std::os::unix::fs::PermissionsExt;

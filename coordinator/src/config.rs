@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use actaim_objects::folder::{FolderSource, FolderSplit, scan_folder};
+use actaim_objects::folder::{FolderSelection, FolderSource, FolderSplit};
 use actaim_objects::{Category, Front, Split};
 use actaim_sampler::SamplerConfig;
 use serde::{Deserialize, Serialize};
@@ -172,6 +172,17 @@ impl CampaignConfig {
         })
     }
 
+    /// The campaign's folder objects and their test splits, if it collects
+    /// over a folder (what the evaluation's test set is drawn from).
+    pub fn folder_selection(&self) -> Option<FolderSelection> {
+        self.folder_source().map(|source| FolderSelection {
+            source,
+            objects: self.tasks.objects.clone(),
+            category: self.tasks.category.clone(),
+            split: self.tasks.split.clone(),
+        })
+    }
+
     /// Parses a TOML campaign.
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let config: Self = toml::from_str(text).map_err(|e| Error::Config(e.to_string()))?;
@@ -240,8 +251,8 @@ impl CampaignConfig {
 
     /// The campaign's tasks, in a fixed order.
     pub fn task_keys(&self) -> Result<Vec<TaskKey>> {
-        if let Some(source) = self.folder_source() {
-            return self.folder_task_keys(&source);
+        if let Some(selection) = self.folder_selection() {
+            return self.folder_task_keys(&selection);
         }
         let mut keys = Vec::new();
         for &category in &self.tasks.categories {
@@ -275,51 +286,25 @@ impl CampaignConfig {
 
     /// The tasks over a folder of URDF objects: objects in id order (their
     /// index is the task's instance), then states, then views.
-    fn folder_task_keys(&self, source: &FolderSource) -> Result<Vec<TaskKey>> {
-        let config = |e: actaim_objects::Error| Error::Config(e.to_string());
-        let all = scan_folder(&source.dir).map_err(config)?;
-        if let Some(missing) = self
-            .tasks
-            .objects
-            .iter()
-            .find(|id| !all.iter().any(|o| &o.id == *id))
-        {
-            return Err(Error::Config(format!(
-                "object '{missing}' is not in {}",
-                source.dir.display()
-            )));
-        }
+    fn folder_task_keys(&self, selection: &FolderSelection) -> Result<Vec<TaskKey>> {
+        let objects = selection
+            .select()
+            .map_err(|e| Error::Config(e.to_string()))?;
         let mut keys = Vec::new();
-        for (instance, object) in all.iter().enumerate() {
-            if !self.tasks.objects.is_empty() && !self.tasks.objects.contains(&object.id) {
-                continue;
-            }
-            let category = object
-                .category_name(self.tasks.category.as_deref())
-                .map_err(config)?;
-            let spec = actaim_objects::urdf_import::load_urdf(&object.urdf)
-                .map_err(config)?
-                .spec;
-            if spec.dof_count() == 0 {
-                return Err(Error::Config(format!(
-                    "object '{}' has no movable joint: nothing to interact with",
-                    object.id
-                )));
-            }
+        for object in &objects {
             for &state in &self.tasks.states {
-                if self.tasks.train_split_only
-                    && self.tasks.split.of(&object.id, &category, state) != Split::Train
+                if self.tasks.train_split_only && selection.split_of(object, state) != Split::Train
                 {
                     continue;
                 }
                 for &view in &self.tasks.views {
                     keys.push(TaskKey {
                         object: object.id.clone(),
-                        category: category.clone(),
-                        instance: instance as u32,
+                        category: object.category.clone(),
+                        instance: object.instance,
                         state,
                         view,
-                        dof: spec.dof_count() as u32,
+                        dof: object.spec.dof_count() as u32,
                     });
                 }
             }
@@ -327,7 +312,7 @@ impl CampaignConfig {
         if keys.is_empty() {
             return Err(Error::Config(format!(
                 "the campaign selects no task from {}",
-                source.dir.display()
+                selection.source.dir.display()
             )));
         }
         Ok(keys)

@@ -7,7 +7,6 @@
 use std::sync::Arc;
 
 use actaim_encoder::{InputSpec, preprocess};
-use actaim_objects::library::object;
 use actaim_objects::modes::{Direction, Mode, achieved_mode, all_modes, feasible_modes};
 use actaim_shards::{CameraParams, TaskKey, TaskObservation};
 use actaim_sim::{
@@ -141,8 +140,14 @@ fn rng_for(seed: u64, key: &ObservationKey, what: &str) -> ChaCha8Rng {
 }
 
 fn observe_key(key: &ObservationKey, config: &EvalConfig) -> Result<Observed> {
-    let spec = object(key.category, key.instance)?;
-    let model = ObjectModel::from_spec(&spec, &config.sim)?;
+    let folder = config.selection.objects.as_ref().map(|f| &f.source);
+    let model = ObjectModel::of_object(
+        folder,
+        &key.object,
+        key.category.as_str(),
+        key.instance,
+        &config.sim,
+    )?;
     let framing = Framing::of(&model, &config.sim, &config.observe)?;
     let scene = Scene::new(&model, key.state, &config.sim)?;
     let view = key.view as usize;
@@ -163,7 +168,7 @@ fn observe_key(key: &ObservationKey, config: &EvalConfig) -> Result<Observed> {
 fn task_data(key: &ObservationKey, o: &Observed, input: &InputSpec) -> Result<Arc<TaskData>> {
     let task = TaskKey {
         object: key.object.clone(),
-        category: key.category.name().to_string(),
+        category: key.category.to_string(),
         instance: key.instance,
         state: key.state,
         view: key.view,
@@ -293,10 +298,10 @@ fn pad_failures(mut outcomes: Vec<Option<Mode>>, n: usize) -> Vec<Option<Mode>> 
 /// # Errors
 /// If an object cannot be built or simulated, or a model fails.
 pub fn evaluate(models: &Models, config: &EvalConfig) -> Result<EvalResults> {
-    let keys: Vec<ObservationKey> = TEST_SPLITS
-        .iter()
-        .flat_map(|&s| test_observations(s, &config.selection))
-        .collect();
+    let mut keys: Vec<ObservationKey> = Vec::new();
+    for &split in &TEST_SPLITS {
+        keys.extend(test_observations(split, &config.selection)?);
+    }
     evaluate_on(models, config, &keys)
 }
 

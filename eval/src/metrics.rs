@@ -202,7 +202,7 @@ pub fn table1(results: &[ObservationOutcomes]) -> Table1 {
         let key = (
             o.method.clone(),
             o.key.split.name().to_string(),
-            o.key.category.name().to_string(),
+            o.key.category.to_string(),
         );
         groups.entry(key).or_default().push(observation_metrics(o));
     }
@@ -242,7 +242,7 @@ pub fn table2(results: &[GoalOutcomes]) -> Table2 {
             g.method.clone(),
             g.task.name().to_string(),
             g.key.split.name().to_string(),
-            g.key.category.name().to_string(),
+            g.key.category.to_string(),
         );
         groups
             .entry(key)

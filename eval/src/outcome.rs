@@ -2,7 +2,7 @@
 //! did. Ground truth (modes) lives here, on the evaluation side only.
 
 use actaim_objects::modes::Mode;
-use actaim_objects::{Category, Split};
+use actaim_objects::{CategoryName, Split};
 use serde::{Deserialize, Serialize};
 
 /// The methods of Table I, by their metrics.json names.
@@ -45,7 +45,7 @@ pub struct ObservationKey {
     /// Its split.
     pub split: Split,
     /// Its category.
-    pub category: Category,
+    pub category: CategoryName,
     /// The object's name, e.g. `door_6`.
     pub object: String,
     /// Instance within the category.

@@ -14,7 +14,7 @@
 
 use std::collections::BTreeMap;
 
-use actaim_objects::{Category, Split};
+use actaim_objects::{Category, CategoryName, Split};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -94,7 +94,7 @@ pub struct Summary {
 
 /// One resampling unit: its category and its values (NaN: absent).
 struct Item {
-    category: Category,
+    category: CategoryName,
     values: Vec<f64>,
 }
 
@@ -102,10 +102,10 @@ struct Item {
 type ColumnMeans = BTreeMap<String, Vec<f64>>;
 
 fn column_means(items: &[&Item], width: usize) -> ColumnMeans {
-    let mut per_category: BTreeMap<Category, (Vec<f64>, Vec<usize>)> = BTreeMap::new();
+    let mut per_category: BTreeMap<&CategoryName, (Vec<f64>, Vec<usize>)> = BTreeMap::new();
     for item in items {
         let (sum, n) = per_category
-            .entry(item.category)
+            .entry(&item.category)
             .or_insert_with(|| (vec![0.0; width], vec![0; width]));
         for (k, v) in item.values.iter().enumerate() {
             if !v.is_nan() {
@@ -115,20 +115,20 @@ fn column_means(items: &[&Item], width: usize) -> ColumnMeans {
         }
     }
     let mut out = ColumnMeans::new();
-    let mut all: Vec<(Category, Vec<f64>)> = Vec::new();
+    let mut all: Vec<(&CategoryName, Vec<f64>)> = Vec::new();
     for (category, (sum, n)) in per_category {
         let means: Vec<f64> = sum
             .iter()
             .zip(&n)
             .map(|(s, &n)| if n == 0 { f64::NAN } else { s / n as f64 })
             .collect();
-        out.insert(category.name().to_string(), means.clone());
+        out.insert(category.to_string(), means.clone());
         all.push((category, means));
     }
-    let average = |keep: &dyn Fn(Category) -> bool| -> Option<Vec<f64>> {
+    let average = |keep: &dyn Fn(&CategoryName) -> bool| -> Option<Vec<f64>> {
         let chosen: Vec<&Vec<f64>> = all
             .iter()
-            .filter(|(c, _)| keep(*c))
+            .filter(|(c, _)| keep(c))
             .map(|(_, m)| m)
             .collect();
         if chosen.is_empty() {
@@ -154,7 +154,7 @@ fn column_means(items: &[&Item], width: usize) -> ColumnMeans {
     if let Some(avg) = average(&|_| true) {
         out.insert(AVG.to_string(), avg);
     }
-    if let Some(avg) = average(&|c| PAPER_SEEN.contains(&c)) {
+    if let Some(avg) = average(&|c| c.library().is_some_and(|c| PAPER_SEEN.contains(&c))) {
         out.insert(AVG_PAPER.to_string(), avg);
     }
     out
@@ -170,9 +170,9 @@ fn bootstrap(
 ) -> (ColumnMeans, Vec<ColumnMeans>) {
     let all: Vec<&Item> = items.iter().collect();
     let point = column_means(&all, width);
-    let mut strata: BTreeMap<Category, Vec<&Item>> = BTreeMap::new();
+    let mut strata: BTreeMap<&CategoryName, Vec<&Item>> = BTreeMap::new();
     for item in items {
-        strata.entry(item.category).or_default().push(item);
+        strata.entry(&item.category).or_default().push(item);
     }
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ actaim_objects::stable_hash(salt));
     let replicates = (0..config.replicates)
@@ -268,7 +268,7 @@ fn summarize_table1(
         let k = &o.key;
         let id = format!("{}/s{}/v{}", k.object, k.state, k.view);
         let item = items.entry(id).or_insert_with(|| Item {
-            category: k.category,
+            category: k.category.clone(),
             values: vec![f64::NAN; width],
         });
         let m = methods.iter().position(|x| *x == o.method).unwrap_or(0);
@@ -350,7 +350,7 @@ fn summarize_table2(
         let k = &g.key;
         let id = format!("{}/s{}/v{}", k.object, k.state, k.view);
         let item = items.entry(id).or_insert_with(|| Item {
-            category: k.category,
+            category: k.category.clone(),
             values: vec![f64::NAN; width],
         });
         let m = methods.iter().position(|x| *x == g.method).unwrap_or(0);
@@ -557,7 +557,7 @@ mod tests {
             method: method.into(),
             key: ObservationKey {
                 split: Split::UnseenInstances,
-                category,
+                category: category.into(),
                 object: format!("{}_{instance}", category.name()),
                 instance,
                 state: 0,

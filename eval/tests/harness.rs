@@ -63,3 +63,47 @@ fn zero_proposals_is_refused() {
     let e = evaluate(&Models::default(), &c).err().unwrap();
     assert!(e.to_string().contains("proposals"), "{e}");
 }
+
+/// A folder of PartNet-Mobility-style objects: the test set is the folder's
+/// (its state 3 and its held-out object), the objects are loaded from their
+/// URDFs, and random interaction succeeds on them, deterministically.
+#[test]
+fn a_folder_of_urdf_objects_is_evaluated_on_its_own_splits() {
+    use actaim_objects::Split;
+    let dir = tempfile::tempdir().unwrap();
+    let folder =
+        actaim_objects::testing::write_partnet_like_folder(dir.path(), &["100", "200"], &["200"])
+            .unwrap();
+    let c = EvalConfig {
+        proposals: 24,
+        selection: TestSelection {
+            objects: Some(folder),
+            ..config(1).selection
+        },
+        ..config(1)
+    };
+    let a = evaluate(&Models::default(), &c).unwrap();
+    let seen: Vec<(Split, &str, u32)> = a
+        .table1
+        .iter()
+        .map(|o| (o.key.split, o.key.object.as_str(), o.key.state))
+        .collect();
+    // Per category one observation of each split with any: 100's state 3,
+    // one state of 200; no unseen category.
+    assert_eq!(seen.len(), 2, "{seen:?}");
+    assert_eq!(seen[0], (Split::UnseenStates, "100", 3));
+    assert_eq!((seen[1].0, seen[1].1), (Split::UnseenInstances, "200"));
+    for o in &a.table1 {
+        assert_eq!(o.key.category.as_str(), "storage_furniture");
+        // Drawer and door, both directions.
+        assert_eq!(o.object_modes.len(), 4);
+        assert!(!o.gt_modes.is_empty());
+    }
+    let successes: usize = a
+        .table1
+        .iter()
+        .map(|o| o.outcomes.iter().filter(|m| m.is_some()).count())
+        .sum();
+    assert!(successes > 0, "random interaction never moved the cabinet");
+    assert_eq!(a, evaluate(&Models::default(), &c).unwrap());
+}

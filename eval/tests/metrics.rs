@@ -30,7 +30,7 @@ fn m(dof: usize, up: bool) -> Mode {
 fn key(split: Split, category: Category, state: u32) -> ObservationKey {
     ObservationKey {
         split,
-        category,
+        category: category.into(),
         object: format!("{}_0", category.name()),
         instance: 0,
         state,

@@ -80,6 +80,83 @@ impl FolderSplit {
     }
 }
 
+/// A campaign's objects from a folder: which ones, the category of those
+/// without a `meta.json` `model_cat`, and the test splits over them. The
+/// coordinator makes its tasks and the evaluation its test observations
+/// from the same selection.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FolderSelection {
+    /// The folder and its objects' front.
+    pub source: FolderSource,
+    /// Object ids to use; empty: every object of the folder.
+    #[serde(default)]
+    pub objects: Vec<String>,
+    /// The category of objects without a `model_cat`.
+    #[serde(default)]
+    pub category: Option<String>,
+    /// The test splits.
+    #[serde(default)]
+    pub split: FolderSplit,
+}
+
+/// One selected object of a folder.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SelectedObject {
+    /// Its id (the sub-folder's name).
+    pub id: String,
+    /// Its index among all the folder's objects, by id (the instance
+    /// number its tasks carry).
+    pub instance: u32,
+    /// The category it is filed under ([`FolderObject::category_name`]).
+    pub category: String,
+    /// Its spec (without the meshes' geometry).
+    pub spec: ObjectSpec,
+}
+
+impl FolderSelection {
+    /// The selected objects, by id. Errors name an id missing from the
+    /// folder, an object without a category and an object that cannot move.
+    pub fn select(&self) -> Result<Vec<SelectedObject>> {
+        let all = scan_folder(&self.source.dir)?;
+        if let Some(missing) = self
+            .objects
+            .iter()
+            .find(|id| !all.iter().any(|o| &o.id == *id))
+        {
+            return Err(Error::UnknownObject(format!(
+                "object '{missing}' is not in {}",
+                self.source.dir.display()
+            )));
+        }
+        let mut out = Vec::new();
+        for (instance, object) in all.iter().enumerate() {
+            if !self.objects.is_empty() && !self.objects.contains(&object.id) {
+                continue;
+            }
+            let category = object.category_name(self.category.as_deref())?;
+            let spec = load_urdf(&object.urdf)?.spec;
+            if spec.dof_count() == 0 {
+                return Err(Error::UnknownObject(format!(
+                    "object '{}' has no movable joint: nothing to interact with",
+                    object.id
+                )));
+            }
+            out.push(SelectedObject {
+                id: object.id.clone(),
+                instance: instance as u32,
+                category,
+                spec,
+            });
+        }
+        Ok(out)
+    }
+
+    /// The split of (object `o`, `state`).
+    pub fn split_of(&self, o: &SelectedObject, state: u32) -> Split {
+        self.split.of(&o.id, &o.category, state)
+    }
+}
+
 /// One object of a folder.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FolderObject {

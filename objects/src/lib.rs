@@ -34,7 +34,7 @@ pub mod testing;
 pub mod urdf_export;
 pub mod urdf_import;
 
-pub use category::Category;
+pub use category::{Category, CategoryName};
 pub use error::{Error, Result};
 pub use modes::{Direction, Mode};
 pub use placement::{Front, Placement};

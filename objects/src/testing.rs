@@ -18,6 +18,8 @@ use std::fmt::Write as _;
 use std::io;
 use std::path::{Path, PathBuf};
 
+use crate::folder::{FolderSelection, FolderSource, FolderSplit};
+
 /// An axis-aligned box in the mesh frame: min and max corners.
 type Aabb = ([f32; 3], [f32; 3]);
 
@@ -200,4 +202,28 @@ pub fn write_partnet_like_cabinet(dir: &Path, id: &str) -> io::Result<PathBuf> {
         format!(r#"{{"anno_id": "{id}", "model_cat": "StorageFurniture"}}"#),
     )?;
     Ok(path)
+}
+
+/// Writes one cabinet per id into `dir` and returns the selection of all of
+/// them, the objects in `test_objects` held out as unseen instances.
+pub fn write_partnet_like_folder(
+    dir: &Path,
+    ids: &[&str],
+    test_objects: &[&str],
+) -> io::Result<FolderSelection> {
+    for id in ids {
+        write_partnet_like_cabinet(dir, id)?;
+    }
+    Ok(FolderSelection {
+        source: FolderSource {
+            dir: dir.to_path_buf(),
+            front: None,
+        },
+        objects: Vec::new(),
+        category: None,
+        split: FolderSplit {
+            test_objects: test_objects.iter().map(|s| s.to_string()).collect(),
+            test_categories: Vec::new(),
+        },
+    })
 }

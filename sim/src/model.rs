@@ -5,10 +5,12 @@
 
 use std::path::Path;
 
+use actaim_objects::folder::FolderSource;
+use actaim_objects::library::object;
 use actaim_objects::parts::MASS_RANGE_KG;
 use actaim_objects::urdf_export::to_robot;
 use actaim_objects::urdf_import::{DEFAULT_DENSITY_KG_PER_M3, UrdfObject, load_urdf_facing};
-use actaim_objects::{Front, ObjectSpec, Placement};
+use actaim_objects::{Category, Front, ObjectSpec, Placement};
 use rapier3d::dynamics::MassProperties;
 use rapier3d::geometry::{ColliderBuilder, Group, InteractionGroups, InteractionTestMode};
 use rapier3d::math::{Pose, Vector};
@@ -78,6 +80,26 @@ impl ObjectModel {
     /// its front chosen by the rule of [`actaim_objects::placement`].
     pub fn from_urdf_file(path: &Path, config: &SimConfig) -> Result<Self> {
         Self::from_urdf_file_facing(path, None, config)
+    }
+
+    /// The model of the object a task names: object `id` of `folder`, or,
+    /// without a folder, the library's `category` and `instance`.
+    pub fn of_object(
+        folder: Option<&FolderSource>,
+        id: &str,
+        category: &str,
+        instance: u32,
+        config: &SimConfig,
+    ) -> Result<Self> {
+        match folder {
+            Some(source) => Self::from_urdf_file_facing(&source.urdf_of(id)?, source.front, config),
+            None => {
+                let category: Category = category
+                    .parse()
+                    .map_err(|e: String| Error::Object(actaim_objects::Error::UnknownObject(e)))?;
+                Self::from_spec(&object(category, instance)?, config)
+            }
+        }
     }
 
     /// [`Self::from_urdf_file`] with the front given (`None`: by the rule).

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use actaim_coordinator::CampaignConfig;
 use actaim_eval::harness::{EvalConfig, EvalResults, Models, evaluate};
 use actaim_eval::report::{ModelInfo, ReportInputs, write_report};
 use actaim_trainer::device::DeviceChoice;
@@ -52,6 +53,12 @@ pub struct EvalArgs {
     /// eval/outcomes.json.
     #[arg(long, default_value = "runs/default")]
     pub run: PathBuf,
+    /// The campaign file the run collected: when it collects over a folder
+    /// of URDF objects (`tasks.urdf_dir`), the test observations are that
+    /// folder's, split by its `[tasks.split]`; without it, or for a library
+    /// campaign, the library's three test splits.
+    #[arg(long)]
+    pub campaign: Option<PathBuf>,
     /// Proposals per observation and method (Table I).
     #[arg(long, default_value_t = 100)]
     pub proposals: usize,
@@ -109,7 +116,11 @@ impl ProposalArgs {
 }
 
 impl EvalArgs {
-    pub fn config(&self) -> EvalConfig {
+    pub fn config(&self) -> anyhow::Result<EvalConfig> {
+        let objects = match &self.campaign {
+            Some(path) => CampaignConfig::from_toml_file(path)?.folder_selection(),
+            None => None,
+        };
         let mut c = EvalConfig {
             proposals: self.proposals,
             goal_proposals: self.goal_proposals,
@@ -121,7 +132,8 @@ impl EvalArgs {
         c.selection.views = self.views.clone();
         c.selection.per_category = self.per_category;
         c.selection.seed = self.seed;
-        c
+        c.selection.objects = objects;
+        Ok(c)
     }
 }
 
@@ -202,7 +214,7 @@ pub fn eval(a: &EvalArgs) -> anyhow::Result<PathBuf> {
         goal: load_if_present(&layout.checkpoint("goal"), a.device)?,
         without_random: false,
     };
-    let config = a.config();
+    let config = a.config()?;
     let checkpoints = checkpoint_digests(&layout)?;
     let start = std::time::Instant::now();
     let results = evaluate(&models, &config)?;

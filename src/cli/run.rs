@@ -158,12 +158,6 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         Some(p) => CampaignConfig::from_toml_file(p)?,
         None => CampaignConfig::embedded_pipeline()?,
     };
-    if config.folder_source().is_some() {
-        anyhow::bail!(
-            "campaign '{}' collects over a folder of URDF objects: the main job's evaluation covers only the library's test splits so far; run `actaim collect --campaign FILE` and `actaim train` on its shards instead",
-            config.name
-        );
-    }
     if let Some(seed) = a.eval.seed {
         config.seed = seed;
     }
@@ -228,6 +222,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     })?;
     let eval_args = EvalArgs {
         run: out.clone(),
+        campaign: a.campaign.clone(),
         proposals: a.eval.proposals,
         goal_proposals: a.eval.goal_proposals,
         per_category: (a.eval.per_category > 0).then_some(a.eval.per_category),
@@ -267,7 +262,7 @@ fn outcomes_match(layout: &RunLayout, a: &EvalArgs) -> anyhow::Result<bool> {
     else {
         return Ok(false);
     };
-    Ok(file.config == a.config() && file.checkpoints == super::eval::checkpoint_digests(layout)?)
+    Ok(file.config == a.config()? && file.checkpoints == super::eval::checkpoint_digests(layout)?)
 }
 
 /// Prints Table I's averages from metrics.json.

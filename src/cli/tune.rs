@@ -90,13 +90,14 @@ pub fn validation_observations(
     views: &[u32],
     per_category: usize,
     seed: u64,
-) -> Vec<ObservationKey> {
+) -> anyhow::Result<Vec<ObservationKey>> {
     let selection = TestSelection {
         views: views.to_vec(),
         per_category: Some(per_category),
         seed,
+        objects: None,
     };
-    test_observations(Split::Train, &selection)
+    Ok(test_observations(Split::Train, &selection)?)
 }
 
 fn average(
@@ -143,7 +144,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ActAIM model in {}: train it first", a.run.display()))?;
     let goal = load_if_present(&layout.checkpoint("goal"), DeviceChoice::Cpu)?;
     let where2act = load_if_present(&layout.checkpoint("where2act"), DeviceChoice::Cpu)?;
-    let keys = validation_observations(&a.views, a.per_category, a.seed);
+    let keys = validation_observations(&a.views, a.per_category, a.seed)?;
     anyhow::ensure!(
         !keys.is_empty(),
         "no validation observations for views {:?}",
@@ -289,11 +290,11 @@ mod tests {
 
     #[test]
     fn the_validation_split_holds_training_objects_only_from_the_asked_views() {
-        let keys = validation_observations(&[1, 3], 6, 0);
+        let keys = validation_observations(&[1, 3], 6, 0).unwrap();
         assert_eq!(keys.len(), 9 * 6);
         assert!(keys.iter().all(|k| k.split == Split::Train));
         assert!(keys.iter().all(|k| k.view == 1 || k.view == 3));
-        assert_eq!(keys, validation_observations(&[1, 3], 6, 0));
+        assert_eq!(keys, validation_observations(&[1, 3], 6, 0).unwrap());
     }
 
     #[test]

@@ -4,8 +4,6 @@
 //! the change in the depth embedding.
 
 use actaim_encoder::{DepthEncoder, embedding_change};
-use actaim_objects::Category;
-use actaim_objects::library::object;
 use actaim_shards::{
     CameraParams, GripperPose, GroundTruth, Interaction, MAX_GRIPPER_POSES, TaskKey,
     TaskObservation, subsample_trajectory,
@@ -14,7 +12,7 @@ use actaim_sim::{Action, Framing, ObjectModel, Observation, Scene, execute, obse
 use glam::{Quat, Vec3};
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::settings::CampaignSettings;
 
 /// Views fused into the TSDF during collection by default: all five (the
@@ -51,21 +49,13 @@ impl TaskContext {
     pub fn new(task: &actaim_proto::v1::Task, settings: &CampaignSettings) -> Result<Self> {
         let sim = &settings.worker.sim;
         let obs = &settings.worker.observe;
-        let model = match &settings.objects {
-            // A folder object: the task names it by its id.
-            Some(source) => ObjectModel::from_urdf_file_facing(
-                &source.urdf_of(&task.object)?,
-                source.front,
-                sim,
-            )?,
-            None => {
-                let category: Category = task
-                    .category
-                    .parse()
-                    .map_err(|e: String| Error::Protocol(format!("task {}: {e}", task.task_id)))?;
-                ObjectModel::from_spec(&object(category, task.instance)?, sim)?
-            }
-        };
+        let model = ObjectModel::of_object(
+            settings.objects.as_ref(),
+            &task.object,
+            &task.category,
+            task.instance,
+            sim,
+        )?;
         let framing = Framing::of(&model, sim, obs)?;
         let scene = Scene::new(&model, task.state, sim)?;
         let view = task.view as usize;

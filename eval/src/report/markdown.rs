@@ -41,7 +41,13 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
         .iter()
         .map(|o| {
             let k = &o.key;
-            (k.split, k.category, k.object.clone(), k.state, k.view)
+            (
+                k.split,
+                k.category.clone(),
+                k.object.clone(),
+                k.state,
+                k.view,
+            )
         })
         .collect();
     let _ = writeln!(
