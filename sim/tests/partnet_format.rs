@@ -215,25 +215,34 @@ fn a_front_override_turns_the_object_its_way() {
     assert!(close(axis, -Vec3::X, 1e-5), "{axis}");
 }
 
+/// Pushing the closed drawer's and door's fronts inwards leaves both at
+/// their lower limits. Without the hard stop (`Scene::hold_limits`) the
+/// drawer push drives the drawer 0.26 of its range past its limit (seen
+/// with the hold switched off, at c585a55): this test fails then.
 #[test]
-fn a_closed_door_pushed_inwards_stays_at_its_limit() {
+fn a_closed_drawer_or_door_pushed_inwards_stays_at_its_limit() {
     let (_dir, model) = load(&shared());
     let config = SimConfig::default();
-    let door = dof_of(&model, "joint_0");
     let scene = Scene::new(&model, 0, &config).unwrap();
     let (min, max) = scene.seen_bounds();
-    // The door is the lower half of the front; push its middle inwards.
-    let point = Vec3::new(max.x - 0.01, 0.5 * (min.y + max.y) + 0.1, 0.2);
-    let action = actaim_sim::Action::new(
-        point,
-        actaim_sim::action::rotation_from_approach(-Vec3::X, Vec3::Z),
-        -Vec3::X,
-    );
-    let mut scene = Scene::new(&model, 0, &config).unwrap();
-    let outcome = actaim_sim::execute(&mut scene, &action).unwrap();
-    let after = scene.fractions()[door];
-    assert!(
-        after > -0.02,
-        "the door went {after} of its range past its lower limit: {outcome:?}"
-    );
+    let mid_y = 0.5 * (min.y + max.y);
+    // The drawer is the upper part of the front, the door the lower.
+    let drawer = Vec3::new(max.x - 0.01, mid_y + 0.05, min.z + 0.59 * (max.z - min.z));
+    let door = Vec3::new(max.x - 0.01, mid_y + 0.1, 0.2);
+    for point in [drawer, door] {
+        let action = actaim_sim::Action::new(
+            point,
+            actaim_sim::action::rotation_from_approach(-Vec3::X, Vec3::Z),
+            -Vec3::X,
+        );
+        let mut scene = Scene::new(&model, 0, &config).unwrap();
+        let outcome = actaim_sim::execute(&mut scene, &action).unwrap();
+        for (dof, after) in scene.fractions().into_iter().enumerate() {
+            assert!(
+                after > -0.02,
+                "pushed at {point}: DoF {dof} went {after} of its range past its lower limit (mode {:?})",
+                outcome.mode
+            );
+        }
+    }
 }
