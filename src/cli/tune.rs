@@ -6,11 +6,13 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+use actaim_coordinator::CampaignConfig;
 use actaim_eval::harness::{EvalConfig, Models, evaluate_on};
 use actaim_eval::metrics::{Metrics, goal_success_rate, table1};
 use actaim_eval::outcome::{GoalOutcomes, GoalTask, ObservationKey};
 use actaim_eval::testset::{TestSelection, test_observations};
 use actaim_objects::Split;
+use actaim_objects::folder::FolderSelection;
 use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::propose::ProposalSettings;
 use anyhow::Context;
@@ -26,6 +28,11 @@ pub struct TuneArgs {
     /// written to tune/validation.json and tune/validation.md.
     #[arg(long, default_value = "runs/default")]
     pub run: PathBuf,
+    /// The campaign file the run collected: for a campaign over a folder of
+    /// URDF objects, the validation observations are that folder's
+    /// training objects (default: the library's).
+    #[arg(long)]
+    pub campaign: Option<PathBuf>,
     /// Camera views of the training objects (the main job's campaign
     /// collects view 2 only).
     #[arg(long, value_delimiter = ',', default_value = "1,3")]
@@ -90,12 +97,13 @@ pub fn validation_observations(
     views: &[u32],
     per_category: usize,
     seed: u64,
+    objects: Option<FolderSelection>,
 ) -> anyhow::Result<Vec<ObservationKey>> {
     let selection = TestSelection {
         views: views.to_vec(),
         per_category: Some(per_category),
         seed,
-        objects: None,
+        objects,
     };
     Ok(test_observations(Split::Train, &selection)?)
 }
@@ -144,7 +152,11 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ActAIM model in {}: train it first", a.run.display()))?;
     let goal = load_if_present(&layout.checkpoint("goal"), DeviceChoice::Cpu)?;
     let where2act = load_if_present(&layout.checkpoint("where2act"), DeviceChoice::Cpu)?;
-    let keys = validation_observations(&a.views, a.per_category, a.seed)?;
+    let objects = match &a.campaign {
+        Some(path) => CampaignConfig::from_toml_file(path)?.folder_selection(),
+        None => None,
+    };
+    let keys = validation_observations(&a.views, a.per_category, a.seed, objects.clone())?;
     anyhow::ensure!(
         !keys.is_empty(),
         "no validation observations for views {:?}",
@@ -163,6 +175,10 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         goal_proposals: a.goal_proposals,
         seed: a.seed,
         heatmaps: 0,
+        selection: TestSelection {
+            objects,
+            ..TestSelection::default()
+        },
         ..EvalConfig::default()
     };
     let random = match &earlier {
@@ -290,11 +306,11 @@ mod tests {
 
     #[test]
     fn the_validation_split_holds_training_objects_only_from_the_asked_views() {
-        let keys = validation_observations(&[1, 3], 6, 0).unwrap();
+        let keys = validation_observations(&[1, 3], 6, 0, None).unwrap();
         assert_eq!(keys.len(), 9 * 6);
         assert!(keys.iter().all(|k| k.split == Split::Train));
         assert!(keys.iter().all(|k| k.view == 1 || k.view == 3));
-        assert_eq!(keys, validation_observations(&[1, 3], 6, 0).unwrap());
+        assert_eq!(keys, validation_observations(&[1, 3], 6, 0, None).unwrap());
     }
 
     #[test]
