@@ -261,9 +261,11 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
 
 /// The sweep as a markdown table.
 fn markdown(file: &TuneFile) -> String {
+    let views: std::collections::BTreeSet<u32> = file.observations.iter().map(|k| k.view).collect();
+    let views: Vec<String> = views.iter().map(u32::to_string).collect();
     let mut s = format!(
-        "Validation split: {} observations of training objects from views the campaign did not \
-         collect. Random: ssr {:.1}, eta {:.1}, H {:.1}.\n\n\
+        "Validation split: {} observations of training objects from view(s) {} (the main job \
+         collects view 2 only). Random: ssr {:.1}, eta {:.1}, H {:.1}.\n\n\
          Percent; the goal columns are ActAIM's goal model (mode match, then strict) and \
          Where2Act's push / pull (mode match); Where2Act draws with the row's top fraction \
          (the latent scale is ActAIM's only).\n\n\
@@ -271,6 +273,7 @@ fn markdown(file: &TuneFile) -> String {
          goal dec | goal inc | strict dec | strict inc | w2a push | w2a pull |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         file.observations.len(),
+        views.join(", "),
         100.0 * file.random.ssr,
         100.0 * file.random.eta,
         100.0 * file.random.entropy
