@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use actaim_coordinator::CampaignConfig;
 use actaim_eval::harness::{EvalConfig, EvalResults, Models, evaluate};
 use actaim_eval::report::{ModelInfo, ReportInputs, write_report};
+use actaim_objects::folder::FolderSelection;
 use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::propose::ProposalSettings;
 use actaim_trainer::train::{LoadedModel, load_model};
@@ -117,10 +118,7 @@ impl ProposalArgs {
 
 impl EvalArgs {
     pub fn config(&self) -> anyhow::Result<EvalConfig> {
-        let objects = match &self.campaign {
-            Some(path) => CampaignConfig::from_toml_file(path)?.folder_selection(),
-            None => None,
-        };
+        let objects = folder_of(self.campaign.as_deref())?;
         let mut c = EvalConfig {
             proposals: self.proposals,
             goal_proposals: self.goal_proposals,
@@ -135,6 +133,15 @@ impl EvalArgs {
         c.selection.objects = objects;
         Ok(c)
     }
+}
+
+/// The folder objects and splits of the campaign file `campaign`, if it
+/// collects over a folder (`None`: the library's).
+pub fn folder_of(campaign: Option<&Path>) -> anyhow::Result<Option<FolderSelection>> {
+    Ok(match campaign {
+        Some(path) => CampaignConfig::from_toml_file(path)?.folder_selection(),
+        None => None,
+    })
 }
 
 /// What `eval/outcomes.json` holds: the settings, the checkpoints

@@ -6,7 +6,6 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use actaim_coordinator::CampaignConfig;
 use actaim_eval::harness::{EvalConfig, Models, evaluate_on};
 use actaim_eval::metrics::{Metrics, goal_success_rate, table1};
 use actaim_eval::outcome::{GoalOutcomes, GoalTask, ObservationKey};
@@ -152,10 +151,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ActAIM model in {}: train it first", a.run.display()))?;
     let goal = load_if_present(&layout.checkpoint("goal"), DeviceChoice::Cpu)?;
     let where2act = load_if_present(&layout.checkpoint("where2act"), DeviceChoice::Cpu)?;
-    let objects = match &a.campaign {
-        Some(path) => CampaignConfig::from_toml_file(path)?.folder_selection(),
-        None => None,
-    };
+    let objects = super::eval::folder_of(a.campaign.as_deref())?;
     let keys = validation_observations(&a.views, a.per_category, a.seed, objects.clone())?;
     anyhow::ensure!(
         !keys.is_empty(),
