@@ -373,82 +373,48 @@ fn sigterm_lets_a_worker_finish_its_batch_and_stop() {
     );
 }
 
-const STORM: &str = r#"
-name = "storm"
-lambda = 0.001
-rounds = 3
-bootstrap_actions_per_task = 0
-max_batch = 8
-lease_timeout_s = 2.0
-[tasks]
-categories = ["storage_furniture", "door", "table"]
-instances = [0, 1]
-states = [0, 1]
-views = [2]
-[sampler]
-actions_per_round = 16
-"#;
-
-const STORM_TOTAL: usize = 3 * 2 * 2 * 3 * 16;
-
 /// The bug this guards against: a worker killed after its shard reached the
 /// store but before its commit was acknowledged left a shard the trainer
 /// read, while another worker redid the batch: the same action twice in the
-/// training data. Here a seeded schedule SIGKILLs workers and the
-/// coordinator at random moments (each restarted at once, workers under
-/// their own names), and what counts is what the trainer's reader yields.
+/// training data. `bench chaos --quick` runs a campaign while a seeded
+/// schedule SIGKILLs workers and the coordinator (each restarted at once,
+/// workers under their own names) and SIGSTOPs one of them for longer than
+/// a lease; what counts is what the trainer's reader yields.
 #[test]
-fn a_storm_of_sigkills_leaves_readers_exactly_the_committed_interactions() {
-    use rand::{Rng, SeedableRng};
+fn a_storm_of_sigkills_and_pauses_leaves_readers_exactly_the_committed_interactions() {
     let dir = tempfile::tempdir().unwrap();
-    let c = campaign(dir.path(), STORM);
-    let enc = encoder_file(dir.path());
-    let data = dir.path().join("data");
-    let (mut coord, port) = start_coordinator(&c, &data, &enc);
-    let shards = dir.path().join("shards");
-    let names = ["a", "b"];
-    let mut workers: Vec<_> = names
-        .iter()
-        .map(|n| start_worker(port, &shards, n))
-        .collect();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let (mut worker_kills, mut coordinator_kills) = (0, 0);
-    let start = Instant::now();
-    let mut finished = [false; 2];
-    while !finished.iter().all(|f| *f) {
-        assert!(
-            start.elapsed() < Duration::from_secs(600),
-            "the campaign did not finish"
-        );
-        std::thread::sleep(Duration::from_millis(rng.random_range(150..900)));
-        for (i, w) in workers.iter_mut().enumerate() {
-            if let Some(status) = w.0.try_wait().unwrap() {
-                assert!(status.success(), "worker {} failed: {status}", names[i]);
-                finished[i] = true;
-            }
-        }
-        if finished.iter().any(|f| *f) || worker_kills + coordinator_kills >= 16 {
-            continue;
-        }
-        if rng.random_bool(0.8) {
-            let i = rng.random_range(0..workers.len());
-            kill9(&mut workers[i]);
-            workers[i] = start_worker(port, &shards, names[i]);
-            worker_kills += 1;
-        } else {
-            kill9(&mut coord);
-            std::thread::sleep(Duration::from_millis(rng.random_range(100..600)));
-            coord = start_coordinator_on(&c, &data, &enc, port).0;
-            coordinator_kills += 1;
-        }
-    }
-    eprintln!("storm: {worker_kills} worker and {coordinator_kills} coordinator SIGKILLs");
-    assert!(
-        worker_kills >= 8 && coordinator_kills >= 1,
-        "too few faults to mean anything"
+    let storm = dir.path().join("storm");
+    let out = common::actaim(&[
+        "bench",
+        "chaos",
+        "--quick",
+        "--json",
+        "--dir",
+        storm.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "bench chaos failed:\n{stderr}");
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    eprintln!("storm: {r}");
+    let n = |k: &str| r[k].as_u64().unwrap_or_else(|| panic!("no {k} in {r}"));
+    assert!(n("worker_kills") >= 8 && n("coordinator_kills") >= 2, "{r}");
+    assert!(n("worker_pauses") + n("coordinator_pauses") >= 2, "{r}");
+    assert_eq!(n("actions"), 1152);
+    assert_eq!(
+        (n("lost"), n("duplicated"), n("unreadable_shards")),
+        (0, 0, 0)
     );
-    assert_readers_exact(port, &shards, STORM_TOTAL);
-    drop(coord);
+    assert_eq!((n("folder_samples"), n("list_samples")), (1152, 1152));
+    assert_eq!(n("campaign_completed"), 1152);
+    assert_eq!(n("labeled"), 1152, "every action was labeled");
+    assert_eq!(r["counts_match"], true);
+    // And independently of the bench's own count: the folder as the
+    // trainer's reader yields it.
+    let counts = common::store_counts(
+        storm.join("shards").to_str().unwrap(),
+        &actaim_store::S3Options::default(),
+    );
+    common::assert_exactly_once(&counts, 1152, "the shard folder");
 }
 
 #[test]

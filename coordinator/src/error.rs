@@ -16,6 +16,9 @@ pub enum Error {
     /// a shard that holds results of expired leases, ...).
     #[error("{0}")]
     FailedPrecondition(String),
+    /// A bound was reached (registered workers, say); retry later.
+    #[error("{0}")]
+    ResourceExhausted(String),
     /// The durable store failed.
     #[error("store: {0}")]
     Store(String),
@@ -31,7 +34,10 @@ impl From<Error> for tonic::Status {
             Error::NotFound(m) => tonic::Status::not_found(m),
             Error::FailedPrecondition(m) => tonic::Status::failed_precondition(m),
             Error::Config(m) => tonic::Status::failed_precondition(m),
-            Error::Store(m) => tonic::Status::internal(m),
+            Error::ResourceExhausted(m) => tonic::Status::resource_exhausted(m),
+            // A full disk, say: clients retry, and the coordinator reopens
+            // its store by itself once it can write again.
+            Error::Store(m) => tonic::Status::unavailable(format!("store: {m}")),
         }
     }
 }

@@ -18,8 +18,7 @@ use crate::error::Error;
 
 /// Encoder bytes per streamed chunk.
 const CHUNK_BYTES: usize = 1 << 20;
-/// The largest encoder accepted.
-const MAX_ENCODER_BYTES: usize = 512 << 20;
+use actaim_proto::{MAX_ENCODER_BYTES, MAX_MESSAGE_BYTES};
 
 /// Milliseconds since the Unix epoch.
 pub fn now_unix_ms() -> i64 {
@@ -63,6 +62,41 @@ impl Shared {
                 tracing::error!("installing planned rounds: {e}");
             }
         });
+    }
+
+    /// Every `every`, reopens the campaign from its store if a write failed
+    /// (a full disk, say; every change is refused meanwhile), so that the
+    /// coordinator resumes by itself once the disk takes writes again.
+    pub fn spawn_store_recovery(&self, every: std::time::Duration) -> tokio::task::JoinHandle<()> {
+        let shared = self.clone();
+        tokio::spawn(async move {
+            let mut announced = false;
+            loop {
+                tokio::time::sleep(every).await;
+                let Some(failure) = shared.lock().store_failure() else {
+                    continue;
+                };
+                if !announced {
+                    tracing::error!(
+                        "the store cannot write ({failure}): changes are refused; reopening it every {every:?}"
+                    );
+                    announced = true;
+                }
+                let s = shared.clone();
+                let reopened = tokio::task::spawn_blocking(move || s.lock().reopen()).await;
+                match reopened {
+                    Ok(Ok(())) => {
+                        tracing::info!(
+                            "the store writes again: the campaign was reopened from disk (leases and uncommitted results are forgotten, their actions pending again)"
+                        );
+                        announced = false;
+                        shared.plan_ready_rounds();
+                    }
+                    Ok(Err(e)) => tracing::debug!("reopening the store: {e}"),
+                    Err(e) => tracing::warn!("reopening the store: {e}"),
+                }
+            }
+        })
     }
 
     /// Locks it (a poisoned lock is still usable: every step is atomic).
@@ -405,8 +439,11 @@ pub async fn serve_tls(
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1()
         .ok();
+    let recovery = shared.spawn_store_recovery(std::time::Duration::from_secs(1));
     let service = tonic::service::interceptor::InterceptedService::new(
-        CoordinatorServer::new(CoordinatorService { shared }).max_decoding_message_size(64 << 20),
+        CoordinatorServer::new(CoordinatorService { shared })
+            .max_decoding_message_size(MAX_MESSAGE_BYTES)
+            .max_encoding_message_size(MAX_MESSAGE_BYTES),
         TokenCheck::new(token),
     );
     // TCP_NODELAY: without it every unary call waits ~40 ms (stack-facts).
@@ -420,7 +457,9 @@ pub async fn serve_tls(
     if let Some(r) = reflection {
         router = router.add_service(r);
     }
-    router
+    let served = router
         .serve_with_incoming_shutdown(incoming, shutdown)
-        .await
+        .await;
+    recovery.abort();
+    served
 }

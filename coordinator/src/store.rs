@@ -47,6 +47,8 @@ pub struct Changes {
     actions: BTreeMap<u64, Vec<u8>>,
     shards: BTreeMap<String, Vec<u8>>,
     workers: BTreeMap<String, Vec<u8>>,
+    /// Workers whose records are deleted (after the writes above).
+    removed_workers: std::collections::BTreeSet<String>,
     encoders: BTreeMap<u32, Vec<u8>>,
     /// Whether the commit must be on disk before its receipt resolves.
     pub durable: bool,
@@ -69,6 +71,7 @@ impl Changes {
             && self.actions.is_empty()
             && self.shards.is_empty()
             && self.workers.is_empty()
+            && self.removed_workers.is_empty()
             && self.encoders.is_empty()
     }
 
@@ -97,6 +100,9 @@ impl Changes {
         self.workers.insert(id.into(), serde_json::to_vec(v)?);
         Ok(())
     }
+    pub fn remove_worker(&mut self, id: &str) {
+        self.removed_workers.insert(id.into());
+    }
     pub fn encoder(&mut self, version: u32, bytes: Vec<u8>) {
         self.encoders.insert(version, bytes);
     }
@@ -108,6 +114,7 @@ impl Changes {
         self.actions.extend(other.actions);
         self.shards.extend(other.shards);
         self.workers.extend(other.workers);
+        self.removed_workers.extend(other.removed_workers);
         self.encoders.extend(other.encoders);
         self.durable |= other.durable;
     }
@@ -138,11 +145,13 @@ type Reply = mpsc::Sender<std::result::Result<(), String>>;
 
 /// The database and its writer thread.
 pub struct Store {
-    db: Arc<Database>,
+    /// None once closed.
+    db: Option<Arc<Database>>,
     queue: Option<mpsc::Sender<(Changes, Option<Reply>)>>,
     writer: Option<JoinHandle<()>>,
     /// Set once a write failed: memory is then ahead of disk, so every
-    /// later change is refused until the coordinator restarts.
+    /// later change is refused (and nothing more written) until the
+    /// campaign is reopened from disk.
     failed: Arc<Mutex<Option<String>>>,
 }
 
@@ -185,7 +194,7 @@ impl Store {
                 .map_err(|e| Error::Store(format!("starting the writer: {e}")))?
         };
         Ok(Self {
-            db,
+            db: Some(db),
             queue: Some(tx),
             writer: Some(writer),
             failed,
@@ -194,12 +203,35 @@ impl Store {
 
     /// An error if an earlier write failed.
     pub fn check(&self) -> Result<()> {
-        match &*self.failed.lock().unwrap_or_else(|e| e.into_inner()) {
-            Some(m) => Err(Error::Store(format!(
-                "an earlier write failed ({m}); restart the coordinator"
-            ))),
+        match self.failure() {
+            Some(m) => Err(Error::Store(refusal(&m))),
             None => Ok(()),
         }
+    }
+
+    /// What the write that failed said, if one did.
+    pub fn failure(&self) -> Option<String> {
+        self.failed
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
+    }
+
+    /// Writes what is still queued (unless a write failed), stops the
+    /// writer and releases the database file, so that it can be opened
+    /// again. Later calls answer that the store is closed.
+    pub fn close(&mut self) {
+        self.queue.take();
+        if let Some(w) = self.writer.take() {
+            let _ = w.join();
+        }
+        self.db.take();
+    }
+
+    fn db(&self) -> Result<&Database> {
+        self.db
+            .as_deref()
+            .ok_or_else(|| Error::Store("the store is closed".into()))
     }
 
     /// Queues `c`; durable changes come with a receipt to wait on.
@@ -234,7 +266,7 @@ impl Store {
 
     /// Reads every record.
     pub fn load(&self) -> Result<Loaded> {
-        let txn = self.db.begin_read()?;
+        let txn = self.db()?.begin_read()?;
         let mut out = Loaded::default();
         for row in txn.open_table(META)?.iter()? {
             let (k, v) = row?;
@@ -265,7 +297,7 @@ impl Store {
 
     /// The bytes of an encoder version.
     pub fn encoder(&self, version: u32) -> Result<Option<Vec<u8>>> {
-        let txn = self.db.begin_read()?;
+        let txn = self.db()?.begin_read()?;
         let t = txn.open_table(ENCODERS)?;
         Ok(t.get(version)?.map(|v| v.value().to_vec()))
     }
@@ -274,11 +306,15 @@ impl Store {
 impl Drop for Store {
     /// Writes what is still queued, then closes the database.
     fn drop(&mut self) {
-        self.queue.take();
-        if let Some(w) = self.writer.take() {
-            let _ = w.join();
-        }
+        self.close();
     }
+}
+
+/// What every change is answered after a failed write.
+fn refusal(failure: &str) -> String {
+    format!(
+        "a write failed ({failure}); changes are refused until the coordinator can write again (it retries every second)"
+    )
 }
 
 fn write_loop(
@@ -294,11 +330,21 @@ fn write_loop(
             merged.merge(c);
             replies.extend(reply);
         }
-        let result = write(db, merged).map_err(|e| e.to_string());
-        if let Err(m) = &result {
-            tracing::error!("store write failed: {m}");
-            *failed.lock().unwrap_or_else(|e| e.into_inner()) = Some(m.clone());
-        }
+        // After a failure memory is ahead of disk: writing later changes
+        // (task tallies that include uncommitted counts) would put that on
+        // disk too. Nothing more is written until the campaign reopens.
+        // Only this thread sets it, and it is not held while writing (the
+        // campaign's steps check it under their lock).
+        let earlier = failed.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let result = match earlier {
+            Some(m) => Err(refusal(&m)),
+            None => write(db, merged).map_err(|e| {
+                let m = e.to_string();
+                tracing::error!("store write failed: {m}");
+                *failed.lock().unwrap_or_else(|e| e.into_inner()) = Some(m.clone());
+                refusal(&m)
+            }),
+        };
         for r in replies {
             let _ = r.send(result.clone());
         }
@@ -332,6 +378,10 @@ fn write(db: &Database, c: Changes) -> Result<()> {
             for (k, v) in rows {
                 t.insert(k.as_str(), v.as_slice())?;
             }
+        }
+        let mut t = txn.open_table(WORKERS)?;
+        for k in &c.removed_workers {
+            t.remove(k.as_str())?;
         }
         let mut t = txn.open_table(ENCODERS)?;
         for (k, v) in &c.encoders {

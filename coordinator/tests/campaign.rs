@@ -483,3 +483,74 @@ test_categories = ["cupboard"]
     let e = CampaignConfig::from_toml_file(&file).unwrap_err();
     assert!(e.to_string().contains("is not a folder"), "{e}");
 }
+
+#[test]
+fn a_silent_worker_is_forgotten_in_memory_and_on_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = tiny();
+    config.bootstrap_actions_per_task = 0;
+    let expiry = actaim_coordinator::campaign::worker_expiry_ms(config.lease_timeout_s);
+    let mut c = Campaign::open(config.clone(), dir.path()).unwrap();
+    c.publish_encoder(vec![0]).unwrap();
+    let idle = c.register_worker("idle", 1, 0).unwrap();
+    let busy = c.register_worker("busy", 1, 0).unwrap();
+    assert_eq!(c.status().workers, 2);
+    // The busy one keeps asking; the idle one says nothing.
+    let mut now = 0;
+    while now <= expiry + 2000 {
+        now += 1000;
+        c.lease(&busy, 8, now).unwrap();
+    }
+    assert_eq!(c.status().workers, 1, "the silent worker is forgotten");
+    let e = c.lease(&idle, 8, now).unwrap_err();
+    assert!(
+        matches!(e, Error::NotFound(ref m) if m.contains("unknown worker") && m.contains("silent")),
+        "{e}"
+    );
+    drop(c);
+    let c = Campaign::open(config, dir.path()).unwrap();
+    assert_eq!(c.status().workers, 1, "and gone from the store");
+}
+
+/// Found by the property test: an encoder published before any bootstrap
+/// was drawn (given at start) means the bootstrap never happens, and the
+/// campaign's total must not promise its actions.
+#[test]
+fn an_encoder_given_before_the_bootstrap_leaves_the_total_what_will_be_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = Campaign::open(tiny(), dir.path()).unwrap();
+    assert_eq!(c.status().actions_total, 3 + 2 * 4);
+    c.publish_encoder(vec![0]).unwrap();
+    assert_eq!(c.status().actions_total, 2 * 4);
+    let w = c.register_worker("w", 1, 0).unwrap();
+    let mut now = 0;
+    let mut n = 0;
+    loop {
+        now += 1;
+        let planned = c
+            .rounds_to_plan()
+            .unwrap()
+            .into_iter()
+            .map(actaim_coordinator::campaign::RoundInputs::plan)
+            .collect();
+        c.install_planned(planned).unwrap();
+        match c.lease(&w, 8, now).unwrap() {
+            LeaseOutcome::Done => break,
+            LeaseOutcome::RetryAfterMs(_) => {}
+            LeaseOutcome::Lease(l) if l.needs_observation => c
+                .report_observation(&w, l.lease_id, &points(), &[2.0, 0.0, 1.0], now)
+                .unwrap(),
+            LeaseOutcome::Lease(l) => {
+                n += 1;
+                let shard = format!("s{n}");
+                c.report(&w, l.lease_id, &results(&l, &shard, false), now)
+                    .unwrap();
+                let k = l.actions.len() as u64;
+                c.commit_shard(&w, &shard, 100, k, "/x.mcap", SHA, now)
+                    .unwrap();
+            }
+        }
+    }
+    let s = c.status();
+    assert_eq!((s.actions_completed, s.actions_total), (8, 8));
+}

@@ -5,10 +5,13 @@
 #![allow(clippy::unwrap_used)]
 
 use actaim_coordinator::config::TaskSelection;
-use actaim_coordinator::{Campaign, CampaignConfig, Shared, serve};
+mod common;
+
+use actaim_coordinator::{Campaign, CampaignConfig, Shared};
 use actaim_objects::Category;
 use actaim_proto::v1 as pb;
 use actaim_proto::v1::coordinator_client::CoordinatorClient;
+use common::authed;
 use tonic::Code;
 use tonic::transport::Channel;
 
@@ -27,21 +30,7 @@ async fn server(dir: &std::path::Path) -> (String, tokio::sync::oneshot::Sender<
         ..CampaignConfig::default()
     };
     config.sampler.actions_per_round = 4;
-    let shared = Shared::new(Campaign::open(config, dir).unwrap());
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let url = format!("http://{}", listener.local_addr().unwrap());
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    tokio::spawn(serve(listener, shared, Some("secret".into()), async {
-        let _ = rx.await;
-    }));
-    (url, tx)
-}
-
-fn authed<T>(msg: T) -> tonic::Request<T> {
-    let mut r = tonic::Request::new(msg);
-    r.metadata_mut()
-        .insert("authorization", "Bearer secret".parse().unwrap());
-    r
+    common::serve_on_loopback(Campaign::open(config, dir).unwrap()).await
 }
 
 async fn client(url: &str) -> CoordinatorClient<Channel> {

@@ -25,6 +25,25 @@ pub enum BenchCommand {
         #[arg(long)]
         shards: Option<std::path::PathBuf>,
     },
+    /// The exactly-once promise under a storm: a campaign of real
+    /// processes while a seeded schedule SIGKILLs and SIGSTOPs workers and
+    /// the coordinator; counted where the trainer reads.
+    #[cfg(feature = "torch")]
+    Chaos {
+        /// The test suite's smaller storm (1,152 actions, 12 faults).
+        #[arg(long)]
+        quick: bool,
+        /// The schedule's seed (default: the plan's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Where to keep the campaign, shards and logs (default: a
+        /// temporary folder, kept only on failure).
+        #[arg(long)]
+        dir: Option<std::path::PathBuf>,
+        /// One JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
     /// How far one coordinator goes: N simulated workers against a
     /// coordinator process; grants/s, grant latency, CPU per 1,000 grants.
     Scale {
@@ -70,6 +89,13 @@ pub enum BenchCommand {
 
 pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
     match cmd {
+        #[cfg(feature = "torch")]
+        BenchCommand::Chaos {
+            quick,
+            seed,
+            dir,
+            json,
+        } => super::bench_chaos::bench(quick, seed, dir, json),
         #[cfg(feature = "torch")]
         BenchCommand::Train { json, shards } => {
             let tmp = tempfile::tempdir()?;

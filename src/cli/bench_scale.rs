@@ -6,14 +6,12 @@
 //! counted apart), and the coordinator's CPU per 1,000 grants (from
 //! /proc/PID/stat, the coordinator process only).
 
-use std::io::BufRead;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, bail};
 use serde::Serialize;
 
+use super::coordinator_process::CoordinatorProcess;
 use super::sim_worker::{self, Window};
 
 /// One coordinator load.
@@ -57,66 +55,6 @@ eps = 0.2
 /// Batch size the simulated workers ask for.
 const BATCH: u32 = 16;
 
-/// A coordinator process on a free loopback port.
-struct Coordinator {
-    child: Child,
-    url: String,
-}
-
-impl Coordinator {
-    fn start(dir: &Path) -> anyhow::Result<Self> {
-        let campaign = dir.join("campaign.toml");
-        std::fs::write(&campaign, CAMPAIGN)?;
-        // Labels are not computed here; any encoder lets leases start.
-        let encoder = dir.join("encoder.safetensors");
-        std::fs::write(&encoder, super::bench_collect::random_encoder_bytes()?)?;
-        let mut child = Command::new(std::env::current_exe()?)
-            .arg("coordinator")
-            .arg("--campaign")
-            .arg(&campaign)
-            .args(["--listen", "127.0.0.1:0", "--metrics", "127.0.0.1:0"])
-            .arg("--data")
-            .arg(dir.join("state"))
-            .arg("--encoder")
-            .arg(&encoder)
-            .arg("--insecure-no-auth")
-            .env("RUST_LOG", "error")
-            .stdout(Stdio::piped())
-            .spawn()
-            .context("starting a coordinator")?;
-        let stdout = child.stdout.take().context("coordinator stdout")?;
-        let mut line = String::new();
-        std::io::BufReader::new(stdout).read_line(&mut line)?;
-        let Some(addr) = line.trim().strip_prefix("listening on ") else {
-            let _ = child.kill();
-            bail!("the coordinator said {line:?}");
-        };
-        Ok(Self {
-            url: format!("http://{addr}"),
-            child,
-        })
-    }
-
-    /// CPU seconds (user + system) used so far.
-    fn cpu_s(&self) -> anyhow::Result<f64> {
-        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.child.id()))?;
-        // Fields after the command name (which is in parentheses).
-        let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
-        let f: Vec<&str> = rest.split_whitespace().collect();
-        let ticks = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
-        // utime and stime are fields 14 and 15 of stat, 12 and 13 here; in
-        // USER_HZ, which Linux fixes at 100 for user space.
-        Ok((ticks(11) + ticks(12)) / 100.0)
-    }
-}
-
-impl Drop for Coordinator {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 /// Runs `workers` simulated workers for `window` after a warm-up, each
 /// spending `16 / per_core_rate` s (+-30 %) on a batch.
 fn one_load(
@@ -126,7 +64,8 @@ fn one_load(
     window: Duration,
     per_core_rate: f64,
 ) -> anyhow::Result<ScaleRow> {
-    let coordinator = Coordinator::start(dir)?;
+    let spec = super::coordinator_process::bench_spec(dir, CAMPAIGN, None)?;
+    let coordinator = CoordinatorProcess::start(&spec, 0)?;
     let url = coordinator.url.clone();
     // The first lease of each of the 810 tasks asks for its observation:
     // the warm-up gets them out of the window.

@@ -2,11 +2,14 @@
 
 mod access;
 mod bench;
+#[cfg(feature = "torch")]
+mod bench_chaos;
 mod bench_collect;
 mod bench_scale;
 mod certs;
 mod cluster;
 mod collect;
+mod coordinator_process;
 #[cfg(feature = "torch")]
 mod eval;
 mod interact;

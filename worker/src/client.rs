@@ -78,7 +78,7 @@ pub fn connect(url: &str, access: &Access) -> Result<Client> {
     };
     Ok(
         CoordinatorClient::with_interceptor(endpoint.connect_lazy(), Token(token))
-            .max_decoding_message_size(64 << 20),
+            .max_decoding_message_size(actaim_proto::MAX_MESSAGE_BYTES),
     )
 }
 
@@ -121,6 +121,7 @@ fn transient(s: &Status) -> bool {
     matches!(
         s.code(),
         Code::Unavailable
+            | Code::ResourceExhausted
             | Code::Unknown
             | Code::DeadlineExceeded
             | Code::Cancelled
@@ -170,6 +171,12 @@ pub async fn fetch_encoder_bytes(
             let mut bytes = Vec::new();
             while let Some(chunk) = stream.message().await? {
                 bytes.extend_from_slice(&chunk.data);
+                if bytes.len() > actaim_proto::MAX_ENCODER_BYTES {
+                    return Err(Status::out_of_range(format!(
+                        "the coordinator's encoder is larger than {} bytes",
+                        actaim_proto::MAX_ENCODER_BYTES
+                    )));
+                }
             }
             Ok(bytes)
         }

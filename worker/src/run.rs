@@ -379,6 +379,7 @@ async fn execute_and_write(
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_millis());
     let prefix = format!("{worker_id}-{stamp}-l{lease_id}");
+    let prefix_of_batch = prefix.clone();
     let max_bytes = options.shard_max_bytes;
     let pool_c = Arc::clone(pool);
     let written = run_blocking(pool, move || {
@@ -407,6 +408,9 @@ async fn execute_and_write(
         Ok(w) => w,
         Err(e) => {
             keepalive.abort();
+            // The batch is never committed: what it wrote (a `.tmp` cut
+            // short by a full disk, say) is of no use and takes space.
+            remove_batch_files(spool, &prefix_of_batch);
             return Err(e);
         }
     };
@@ -417,6 +421,24 @@ async fn execute_and_write(
         shards,
         keepalive,
     })
+}
+
+/// Deletes the files a failed batch wrote into `spool` (their names start
+/// with the batch's `prefix` and a dash).
+fn remove_batch_files(spool: &std::path::Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(spool) else {
+        return;
+    };
+    for e in entries.flatten() {
+        if e.file_name()
+            .to_string_lossy()
+            .starts_with(&format!("{prefix}-"))
+        {
+            if let Err(err) = std::fs::remove_file(e.path()) {
+                tracing::warn!("removing {}: {err}", e.path().display());
+            }
+        }
+    }
 }
 
 /// One batch, second half: upload, report, commit, promote; deletes what a

@@ -5,7 +5,7 @@
 //! in a crash just means its actions are pending again, which is what an
 //! expired lease means too.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use super::{Campaign, LeaseOutcome};
 use crate::config::TaskKey;
@@ -53,16 +53,29 @@ pub(super) enum Ended {
     Replaced,
 }
 
-/// Leases out now, and how the others ended.
+/// How many ended leases are remembered for clear answers to late calls:
+/// a week-long campaign ends millions, and an older one's late call just
+/// hears "unknown lease" (the worker drops the batch either way).
+pub const REMEMBERED_ENDED_LEASES: usize = 100_000;
+
+/// Leases out now, and how the latest others ended.
 #[derive(Debug, Default)]
 pub(super) struct Leases {
     pub active: HashMap<u64, ActiveLease>,
-    pub ended: HashMap<u64, (String, Ended)>,
+    /// By lease id, which grows: the first is the oldest.
+    pub ended: BTreeMap<u64, (String, Ended)>,
 }
 
 impl Leases {
     pub fn active_count(&self) -> usize {
         self.active.len()
+    }
+
+    fn remember_ended(&mut self, id: u64, worker: String, how: Ended) {
+        self.ended.insert(id, (worker, how));
+        while self.ended.len() > REMEMBERED_ENDED_LEASES {
+            self.ended.pop_first();
+        }
     }
 }
 
@@ -80,7 +93,9 @@ impl Campaign {
                 self.config.max_batch
             )));
         }
+        self.touch(worker, now_ms);
         self.expire_leases(now_ms);
+        self.sweep_workers(now_ms)?;
         let mut c = Changes::default();
         let chosen = self.choose_work(worker, max_actions as usize, &mut c);
         self.store.submit(c)?;
@@ -227,7 +242,7 @@ impl Campaign {
         if how != Ended::Completed {
             tracing::warn!(lease = id, worker = %lease.worker, returned, reason = ?how, "lease ended; its actions will be handed out again");
         }
-        self.leases.ended.insert(id, (lease.worker, how));
+        self.leases.remember_ended(id, lease.worker, how);
         returned
     }
 
@@ -276,6 +291,7 @@ impl Campaign {
     /// Pushes a lease's deadline out.
     pub fn extend(&mut self, worker: &str, lease_id: u64, now_ms: i64) -> Result<i64> {
         self.live_lease(worker, lease_id, now_ms)?;
+        self.touch(worker, now_ms);
         let deadline = now_ms + (self.config.lease_timeout_s * 1000.0) as i64;
         if let Some(l) = self.leases.active.get_mut(&lease_id) {
             l.deadline_unix_ms = deadline;

@@ -15,7 +15,7 @@ mod results;
 mod rounds;
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use actaim_sampler::Gmm;
 use serde::Serialize;
@@ -42,6 +42,17 @@ use crate::store::{Changes, Durable, Store, decode};
 
 /// Most visible points a task's observation may carry.
 pub const MAX_OBSERVATION_POINTS: usize = 200_000;
+
+/// Most workers registered at once: a client registering without end gets
+/// RESOURCE_EXHAUSTED instead of the coordinator's memory and disk.
+pub const MAX_WORKERS: usize = 10_000;
+
+/// A worker silent this long (no lease, extend, report or commit) and
+/// holding no lease is forgotten: a real worker asks at least every few
+/// seconds, so this only clears registrations nobody uses.
+pub fn worker_expiry_ms(lease_timeout_s: f32) -> i64 {
+    (f64::from(lease_timeout_s) * 10_000.0).max(120_000.0) as i64
+}
 
 /// What a lease request gets.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,6 +133,8 @@ impl TaskRuntime {
 /// The coordinator's state.
 pub struct Campaign {
     config: CampaignConfig,
+    /// Where its store lives (reopened from there after a failed write).
+    data_dir: PathBuf,
     tasks: Vec<TaskRecord>,
     runtime: Vec<TaskRuntime>,
     actions: BTreeMap<u64, ActionRecord>,
@@ -140,6 +153,11 @@ pub struct Campaign {
     /// Tasks whose round was just fully counted or whose observation just
     /// came in: candidates for [`Campaign::rounds_to_plan`].
     round_may_start: BTreeSet<usize>,
+    /// Each live worker's last call, Unix ms (memory only: after a restart
+    /// the clock starts at the first sweep).
+    seen: HashMap<String, i64>,
+    /// When stale workers are next looked for.
+    next_sweep_ms: i64,
 }
 
 fn stable_task_hash(id: &str) -> u64 {
@@ -168,7 +186,7 @@ impl Campaign {
         let loaded = store.load()?;
         let meta: BTreeMap<String, Vec<u8>> = loaded.meta.iter().cloned().collect();
         let mut campaign = match meta.get("config") {
-            None => Self::create(config, store)?,
+            None => Self::create(config, store, data_dir)?,
             Some(bytes) => {
                 let stored: CampaignConfig = decode(bytes)?;
                 if stored != config {
@@ -195,6 +213,7 @@ impl Campaign {
                     }
                 }
                 let c = Self {
+                    data_dir: data_dir.to_path_buf(),
                     runtime: Vec::new(),
                     tasks,
                     actions,
@@ -207,6 +226,8 @@ impl Campaign {
                     cursor: 0,
                     last_task: HashMap::new(),
                     round_may_start: BTreeSet::new(),
+                    seen: HashMap::new(),
+                    next_sweep_ms: 0,
                     config,
                 };
                 tracing::info!(
@@ -228,7 +249,7 @@ impl Campaign {
         Ok(campaign)
     }
 
-    fn create(config: CampaignConfig, store: Store) -> Result<Self> {
+    fn create(config: CampaignConfig, store: Store, data_dir: &Path) -> Result<Self> {
         let tasks: Vec<TaskRecord> = config
             .task_keys()?
             .into_iter()
@@ -253,6 +274,7 @@ impl Campaign {
         tracing::info!(tasks = tasks.len(), "new campaign");
         Ok(Self {
             config,
+            data_dir: data_dir.to_path_buf(),
             tasks,
             runtime: Vec::new(),
             actions: BTreeMap::new(),
@@ -265,6 +287,8 @@ impl Campaign {
             cursor: 0,
             last_task: HashMap::new(),
             round_may_start: BTreeSet::new(),
+            seen: HashMap::new(),
+            next_sweep_ms: 0,
         })
     }
 
@@ -285,6 +309,27 @@ impl Campaign {
     /// The campaign's configuration.
     pub fn config(&self) -> &CampaignConfig {
         &self.config
+    }
+
+    /// What the store's failed write said, if one failed: every change is
+    /// then refused until [`Campaign::reopen`] succeeds.
+    pub fn store_failure(&self) -> Option<String> {
+        self.store.failure()
+    }
+
+    /// Replaces this campaign by the one on disk, as a restart would: what
+    /// memory held beyond the disk (counts whose write failed, leases,
+    /// uncommitted reports) is dropped, and their actions are pending
+    /// again. On an error (the disk still full, say) the campaign stays
+    /// closed, refusing every change, and may be reopened again later.
+    ///
+    /// # Errors
+    /// The store cannot be opened or read.
+    pub fn reopen(&mut self) -> Result<()> {
+        // redb locks its file: the old handle goes first.
+        self.store.close();
+        *self = Self::open(self.config.clone(), &self.data_dir.clone())?;
+        Ok(())
     }
 
     /// Registers a worker; returns its id once its record is on disk.
@@ -312,6 +357,19 @@ impl Campaign {
             return Err(Error::InvalidArgument(
                 "worker name longer than 200 bytes".into(),
             ));
+        }
+        self.sweep_workers(now_ms)?;
+        let live = self.workers.values().filter(|w| !w.retired).count();
+        if live >= MAX_WORKERS
+            && !self
+                .workers
+                .values()
+                .any(|w| !w.retired && w.name == name && !name.is_empty())
+        {
+            return Err(Error::ResourceExhausted(format!(
+                "{live} workers are registered, the most one coordinator keeps; a new one is refused until silent ones expire ({} s without a call)",
+                worker_expiry_ms(self.config.lease_timeout_s) / 1000
+            )));
         }
         self.counters.next_worker += 1;
         let id = format!("w{}", self.counters.next_worker);
@@ -342,6 +400,7 @@ impl Campaign {
         c.meta("counters", &self.counters)?;
         let durable = self.submit_durable(c)?;
         self.workers.insert(id.clone(), record);
+        self.seen.insert(id.clone(), now_ms);
         Ok((Registered { id, predecessors }, durable))
     }
 
@@ -374,6 +433,53 @@ impl Campaign {
             .ok_or_else(|| Error::Store("a durable change got no receipt".into()))
     }
 
+    /// Notes a call of `worker`, if it is registered.
+    fn touch(&mut self, worker: &str, now_ms: i64) {
+        if let Some(t) = self.seen.get_mut(worker) {
+            *t = now_ms;
+        } else if self.workers.contains_key(worker) {
+            self.seen.insert(worker.to_string(), now_ms);
+        }
+    }
+
+    /// Forgets, at most once a second, the workers (retired ones included)
+    /// silent for longer than [`worker_expiry_ms`] that hold no lease:
+    /// their records leave memory and the store. A late call of one hears that
+    /// it is unknown, and a worker drops its batch then.
+    fn sweep_workers(&mut self, now_ms: i64) -> Result<()> {
+        if now_ms < self.next_sweep_ms {
+            return Ok(());
+        }
+        self.next_sweep_ms = now_ms + 1000;
+        let expiry = worker_expiry_ms(self.config.lease_timeout_s);
+        let holding: BTreeSet<&str> = self
+            .leases
+            .active
+            .values()
+            .map(|l| l.worker.as_str())
+            .collect();
+        let mut stale = Vec::new();
+        for id in self.workers.keys() {
+            let last = *self.seen.entry(id.clone()).or_insert(now_ms);
+            if !holding.contains(id.as_str()) && now_ms - last > expiry {
+                stale.push(id.clone());
+            }
+        }
+        if stale.is_empty() {
+            return Ok(());
+        }
+        let mut c = Changes::default();
+        for id in &stale {
+            self.workers.remove(id);
+            self.seen.remove(id);
+            self.last_task.remove(id);
+            c.remove_worker(id);
+        }
+        tracing::info!(workers = stale.len(), "forgot silent or retired workers");
+        self.store.submit(c)?;
+        Ok(())
+    }
+
     fn check_worker(&self, worker: &str) -> Result<()> {
         match self.workers.get(worker) {
             Some(w) if w.retired => Err(Error::FailedPrecondition(format!(
@@ -382,7 +488,8 @@ impl Campaign {
             ))),
             Some(_) => Ok(()),
             None => Err(Error::NotFound(format!(
-                "unknown worker '{worker}': register first"
+                "unknown worker '{worker}': register first (a worker silent for {} s is forgotten)",
+                worker_expiry_ms(self.config.lease_timeout_s) / 1000
             ))),
         }
     }
@@ -448,8 +555,14 @@ impl Campaign {
     /// Progress.
     pub fn status(&self) -> Status {
         let bootstrap = u64::from(self.config.bootstrap_actions_per_task);
-        let per_task = bootstrap
-            + u64::from(self.config.rounds) * self.config.sampler.actions_per_round as u64;
+        let rounds = u64::from(self.config.rounds) * self.config.sampler.actions_per_round as u64;
+        // An encoder published before a task's bootstrap was drawn (given
+        // at start, say) means that task never has one.
+        let bootstrap_tasks = self
+            .tasks
+            .iter()
+            .filter(|t| t.bootstrap_generated || self.phase_bootstrap())
+            .count() as u64;
         let finished =
             !self.phase_bootstrap() && (0..self.tasks.len()).all(|t| self.task_finished(t));
         let bootstrap_done = self.config.bootstrap_actions_per_task == 0
@@ -469,7 +582,7 @@ impl Campaign {
         };
         Status {
             phase: phase.into(),
-            actions_total: per_task * self.tasks.len() as u64,
+            actions_total: rounds * self.tasks.len() as u64 + bootstrap * bootstrap_tasks,
             actions_issued: self.counters.actions_issued,
             actions_completed: self.tasks.iter().map(|t| t.completed).sum(),
             successes: self.tasks.iter().map(|t| t.positives).sum(),

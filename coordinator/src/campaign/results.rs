@@ -22,6 +22,10 @@ fn check_shard_name(shard: &str) -> Result<()> {
 /// The longest object URL a commit may name.
 const MAX_LOCATION_BYTES: usize = 2048;
 
+/// The largest shard a commit may name (workers rotate at 64 MB; readers
+/// hold one shard's index in memory).
+pub const MAX_SHARD_BYTES: u64 = 4 << 30;
+
 /// A commit names a stored object: its URL, its size and its checksum.
 fn check_object(location: &str, bytes: u64, sha256: &str) -> Result<()> {
     if location.is_empty() || location.len() > MAX_LOCATION_BYTES {
@@ -33,6 +37,11 @@ fn check_object(location: &str, bytes: u64, sha256: &str) -> Result<()> {
         return Err(Error::InvalidArgument(
             "a shard of 0 bytes: upload it before committing".into(),
         ));
+    }
+    if bytes > MAX_SHARD_BYTES {
+        return Err(Error::InvalidArgument(format!(
+            "a shard of {bytes} bytes: at most {MAX_SHARD_BYTES} (rotate shards sooner)"
+        )));
     }
     let hex = sha256.len() == 64
         && sha256
@@ -93,6 +102,7 @@ impl Campaign {
         }
         let task = lease.task;
         let eye = check_observation(points, eye)?;
+        self.touch(worker, now_ms);
         let observation = (
             points.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect(),
             eye,
@@ -116,6 +126,7 @@ impl Campaign {
         results: &[ReportedResult],
         now_ms: i64,
     ) -> Result<u32> {
+        self.touch(worker, now_ms);
         let lease = self.live_lease(worker, lease_id, now_ms)?;
         if results.len() > lease.actions.len() {
             return Err(Error::InvalidArgument(format!(
@@ -236,6 +247,7 @@ impl Campaign {
         self.check_worker(worker)?;
         check_shard_name(shard)?;
         check_object(location, bytes, sha256)?;
+        self.touch(worker, now_ms);
         let key = shard_key(worker, shard);
         if let Some(existing) = self.shards.get(&key) {
             if existing.interactions == interactions
