@@ -119,13 +119,7 @@ struct Model {
 
 fn scratch_dir() -> tempfile::TempDir {
     // fsyncs in memory when it can: every commit waits on one.
-    let shm = Path::new("/dev/shm");
-    if shm.is_dir() {
-        if let Ok(d) = tempfile::tempdir_in(shm) {
-            return d;
-        }
-    }
-    tempfile::tempdir().unwrap()
+    tempfile::tempdir_in(Path::new("/dev/shm")).unwrap_or_else(|_| tempfile::tempdir().unwrap())
 }
 
 impl Model {
@@ -235,20 +229,18 @@ impl Model {
                 let (_, shard, ids) = self.workers[w].written.remove(0);
                 let claimed = ids.len() as u64 + u64::from(!honest);
                 let location = format!("/shards/{shard}.mcap");
-                match self
+                // Refused: the worker deletes the file.
+                if self
                     .c()
                     .commit_shard(&id, &shard, 100, claimed, &location, SHA, now)
+                    .is_ok()
                 {
-                    Ok(_) => {
-                        assert!(honest, "a dishonest commit of {shard} was accepted");
-                        let key = format!("{id}/{shard}");
-                        assert!(
-                            self.kept.insert(key, ids).is_none(),
-                            "{shard} acknowledged twice as new"
-                        );
-                    }
-                    // Refused: the worker deletes the file.
-                    Err(_) => {}
+                    assert!(honest, "a dishonest commit of {shard} was accepted");
+                    let key = format!("{id}/{shard}");
+                    assert!(
+                        self.kept.insert(key, ids).is_none(),
+                        "{shard} acknowledged twice as new"
+                    );
                 }
             }
             Op::Extend(w) => {

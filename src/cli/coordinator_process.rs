@@ -27,7 +27,8 @@ pub struct CoordinatorProcess {
     pub child: Child,
     /// `http://127.0.0.1:PORT`.
     pub url: String,
-    /// Its port.
+    /// Its port (a restart listens on it again).
+    #[cfg_attr(not(feature = "torch"), allow(dead_code))] // only bench chaos restarts one
     pub port: u16,
 }
 

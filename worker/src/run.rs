@@ -429,14 +429,12 @@ fn remove_batch_files(spool: &std::path::Path, prefix: &str) {
     let Ok(entries) = std::fs::read_dir(spool) else {
         return;
     };
+    let ours = format!("{prefix}-");
     for e in entries.flatten() {
-        if e.file_name()
-            .to_string_lossy()
-            .starts_with(&format!("{prefix}-"))
+        if e.file_name().to_string_lossy().starts_with(&ours)
+            && let Err(err) = std::fs::remove_file(e.path())
         {
-            if let Err(err) = std::fs::remove_file(e.path()) {
-                tracing::warn!("removing {}: {err}", e.path().display());
-            }
+            tracing::warn!("removing {}: {err}", e.path().display());
         }
     }
 }

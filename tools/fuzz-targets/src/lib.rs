@@ -7,8 +7,11 @@
 
 use std::path::Path;
 
+/// A target: runs one input.
+pub type Target = fn(&[u8]);
+
 /// The targets, by name (the folder names under `fuzz/corpus/`).
-pub const TARGETS: [(&str, fn(&[u8])); 5] = [
+pub const TARGETS: [(&str, Target); 5] = [
     ("urdf", urdf),
     ("shard", shard),
     ("campaign", campaign),
@@ -65,10 +68,10 @@ pub fn campaign(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    if let Ok(c) = actaim_coordinator::CampaignConfig::from_toml_str(text) {
-        if c.validate().is_ok() {
-            let _ = c.task_keys();
-        }
+    if let Ok(c) = actaim_coordinator::CampaignConfig::from_toml_str(text)
+        && c.validate().is_ok()
+    {
+        let _ = c.task_keys();
     }
 }
 
