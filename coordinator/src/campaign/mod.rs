@@ -509,6 +509,12 @@ impl Campaign {
         if bytes.is_empty() {
             return Err(Error::InvalidArgument("empty encoder".into()));
         }
+        if bytes.len() > actaim_proto::MAX_ENCODER_BYTES {
+            return Err(Error::InvalidArgument(format!(
+                "encoder larger than {} bytes",
+                actaim_proto::MAX_ENCODER_BYTES
+            )));
+        }
         let v = self.counters.encoder_version + 1;
         let mut counters = self.counters.clone();
         counters.encoder_version = v;
