@@ -398,14 +398,14 @@ fn count(url: &str, shards: &Path, report: &mut ChaosReport) -> anyhow::Result<(
         &s3,
     )?)?;
     let list = reader_counts(set)?;
-    report.folder_samples = folder.values().map(|c| c.0).sum();
-    report.folder_positives = folder.values().map(|c| c.1).sum();
-    report.list_samples = list.values().map(|c| c.0).sum();
-    report.labeled = folder.values().map(|c| c.2).sum();
+    report.folder_samples = folder.values().map(|c| c.samples).sum();
+    report.folder_positives = folder.values().map(|c| c.positives).sum();
+    report.list_samples = list.values().map(|c| c.samples).sum();
+    report.labeled = folder.values().map(|c| c.labeled).sum();
     report.duplicated = folder
         .values()
         .chain(list.values())
-        .map(|c| c.0.saturating_sub(1))
+        .map(|c| c.samples.saturating_sub(1))
         .sum();
     let expected = report.actions;
     report.lost =
@@ -415,24 +415,17 @@ fn count(url: &str, shards: &Path, report: &mut ChaosReport) -> anyhow::Result<(
     Ok(())
 }
 
-/// Per action id, what the trainer's data loader yields: (samples,
-/// positives, labeled samples).
-fn reader_counts(set: actaim_store::ShardSet) -> anyhow::Result<BTreeMap<u64, (u64, u64, u64)>> {
-    use actaim_trainer::data::{Dataset, Labels, LoaderConfig, Split};
+/// Per action id, what the trainer's data loader yields.
+fn reader_counts(
+    set: actaim_store::ShardSet,
+) -> anyhow::Result<BTreeMap<u64, actaim_trainer::data::Yielded>> {
+    use actaim_trainer::data::{Dataset, LoaderConfig};
     let input = actaim_encoder::EncoderDescription::default_for(128, 128)?.input;
     let config = LoaderConfig {
         validation_every: 0,
         ..LoaderConfig::default()
     };
-    let ds = Dataset::open(std::sync::Arc::new(set), input, config)?;
-    let mut counts: BTreeMap<u64, (u64, u64, u64)> = BTreeMap::new();
-    for s in ds.samples(Split::All, Labels::Any) {
-        let c = counts.entry(s.action_id).or_default();
-        c.0 += 1;
-        c.1 += u64::from(s.label && s.labeled);
-        c.2 += u64::from(s.labeled);
-    }
-    Ok(counts)
+    Ok(Dataset::open(std::sync::Arc::new(set), input, config)?.yielded_per_action())
 }
 
 /// The table `bench chaos` prints.

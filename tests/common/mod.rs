@@ -243,7 +243,7 @@ pub fn committed_entries(port: u16) -> Vec<actaim_store::ShardEntry> {
 /// How many times the trainer's reader yields each action id: every
 /// sample of every split, labeled or not.
 pub fn reader_counts(set: actaim_store::ShardSet) -> std::collections::BTreeMap<u64, usize> {
-    use actaim_trainer::data::{Dataset, Labels, LoaderConfig, Split};
+    use actaim_trainer::data::{Dataset, LoaderConfig};
     let input = actaim_encoder::EncoderDescription::default_for(128, 128)
         .unwrap()
         .input;
@@ -251,12 +251,12 @@ pub fn reader_counts(set: actaim_store::ShardSet) -> std::collections::BTreeMap<
         validation_every: 0,
         ..LoaderConfig::default()
     };
-    let ds = Dataset::open(std::sync::Arc::new(set), input, config).unwrap();
-    let mut counts = std::collections::BTreeMap::new();
-    for s in ds.samples(Split::All, Labels::Any) {
-        *counts.entry(s.action_id).or_insert(0) += 1;
-    }
-    counts
+    Dataset::open(std::sync::Arc::new(set), input, config)
+        .unwrap()
+        .yielded_per_action()
+        .into_iter()
+        .map(|(id, y)| (id, y.samples as usize))
+        .collect()
 }
 
 /// What the trainer's reader yields from the committed shards of a store.

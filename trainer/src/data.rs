@@ -372,6 +372,30 @@ impl Dataset {
             })
             .collect()
     }
+
+    /// How often a pass yields each action id, over every sample of every
+    /// split: what the exactly-once checks count.
+    pub fn yielded_per_action(&self) -> BTreeMap<u64, Yielded> {
+        let mut counts: BTreeMap<u64, Yielded> = BTreeMap::new();
+        for s in self.samples(Split::All, Labels::Any) {
+            let c = counts.entry(s.action_id).or_default();
+            c.samples += 1;
+            c.positives += u64::from(s.label && s.labeled);
+            c.labeled += u64::from(s.labeled);
+        }
+        counts
+    }
+}
+
+/// What a pass yielded of one action.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Yielded {
+    /// Samples (more than one: the action is in the data twice).
+    pub samples: u64,
+    /// Of them labeled successes.
+    pub positives: u64,
+    /// Of them labeled (not bootstrap).
+    pub labeled: u64,
 }
 
 fn keep_task(task: &str, split: Split, validation: &BTreeSet<String>) -> bool {
