@@ -450,3 +450,68 @@ actions_per_round = 8
     assert_eq!(per_task, expected);
     assert_eq!(action_counts(&shards).len(), 32, "each action once");
 }
+
+/// The README's "run them apart" start without `--encoder`: the workers
+/// collect the bootstrap, then wait, and both logs say why and how to end
+/// the wait.
+#[test]
+fn a_campaign_without_an_encoder_says_why_its_workers_wait() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = SMALL.replace(
+        "bootstrap_actions_per_task = 0",
+        "bootstrap_actions_per_task = 2",
+    );
+    let c = campaign(dir.path(), &text);
+    let coordinator_log = dir.path().join("coordinator.log");
+    let worker_log = dir.path().join("worker.log");
+    let (_coord, port) = common::start_coordinator_logged(
+        &c,
+        &dir.path().join("data"),
+        None,
+        0,
+        &[],
+        std::fs::File::create(&coordinator_log).unwrap().into(),
+    );
+    let shards = dir.path().join("shards");
+    let _worker = common::start_worker_logged(
+        port,
+        shards.to_str().unwrap(),
+        "a",
+        &[("RUST_LOG", "info".to_string())],
+        std::fs::File::create(&worker_log).unwrap().into(),
+    );
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap_or_default();
+    let start = Instant::now();
+    while !read(&worker_log).contains("waiting for an encoder")
+        || !read(&coordinator_log).contains("waiting for an encoder")
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(90),
+            "no word of the wait in 90 s\n-- coordinator:\n{}\n-- worker:\n{}",
+            read(&coordinator_log),
+            read(&worker_log)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let coordinator = read(&coordinator_log);
+    // At start: what will happen. While waiting: how to give it an encoder.
+    assert!(
+        coordinator.contains(
+            "no encoder yet: workers collect the bootstrap (2 unlabeled actions per task, 8 in all)"
+        ),
+        "{coordinator}"
+    );
+    let worker = read(&worker_log);
+    let line = worker
+        .lines()
+        .find(|l| l.contains("waiting for an encoder"))
+        .unwrap();
+    assert!(
+        line.contains("the bootstrap is collected (8 interactions in committed shards)"),
+        "{line}"
+    );
+    assert!(
+        line.contains("--publish URL") && line.contains("--encoder FILE"),
+        "{line}"
+    );
+}

@@ -64,6 +64,43 @@ impl Shared {
         });
     }
 
+    /// Says in the log that the campaign has no encoder yet, at start and
+    /// every `every` while nothing moves without one, with how to give it
+    /// one: workers waiting in silence look broken.
+    pub fn spawn_encoder_wait_notice(
+        &self,
+        every: std::time::Duration,
+    ) -> tokio::task::JoinHandle<()> {
+        let shared = self.clone();
+        tokio::spawn(async move {
+            let mut last: Option<std::time::Instant> = None;
+            let start = shared.lock().encoder_start_message();
+            if let Some(m) = start {
+                tracing::info!("{m}");
+                // Said once already: the wait's notice comes a period later.
+                if shared.lock().waiting_for_encoder() {
+                    last = Some(std::time::Instant::now());
+                }
+            }
+            let mut tick = tokio::time::interval(std::time::Duration::from_secs(1));
+            loop {
+                tick.tick().await;
+                let message = {
+                    let c = shared.lock();
+                    c.waiting_for_encoder().then(|| c.encoder_wait_message())
+                };
+                match message {
+                    Some(m) if last.is_none_or(|t| t.elapsed() >= every) => {
+                        tracing::warn!("{m}");
+                        last = Some(std::time::Instant::now());
+                    }
+                    Some(_) => {}
+                    None => last = None,
+                }
+            }
+        })
+    }
+
     /// Every `every`, reopens the campaign from its store if a write failed
     /// (a full disk, say; every change is refused meanwhile), so that the
     /// coordinator resumes by itself once the disk takes writes again.
@@ -163,6 +200,7 @@ impl Coordinator for CoordinatorService {
     ) -> Result<Response<pb::LeaseBatchResponse>, Status> {
         let r = req.into_inner();
         let mut c = self.shared.lock();
+        let mut wait_reason = String::new();
         let outcome = match c.lease(&r.worker_id, r.max_actions, now_unix_ms())? {
             LeaseOutcome::Lease(l) => Outcome::Lease(pb::Lease {
                 lease_id: l.lease_id,
@@ -185,12 +223,16 @@ impl Coordinator for CoordinatorService {
                 encoder_version: l.encoder_version,
                 needs_observation: l.needs_observation,
             }),
-            LeaseOutcome::RetryAfterMs(ms) => Outcome::RetryAfterMs(ms),
+            LeaseOutcome::Retry { after_ms, reason } => {
+                wait_reason = reason;
+                Outcome::RetryAfterMs(after_ms)
+            }
             LeaseOutcome::Done => Outcome::Done(true),
         };
         drop(c);
         Ok(Response::new(pb::LeaseBatchResponse {
             outcome: Some(outcome),
+            wait_reason,
         }))
     }
 
@@ -434,12 +476,23 @@ pub async fn serve_tls(
     health_reporter
         .set_serving::<CoordinatorServer<CoordinatorService>>()
         .await;
-    let reflection = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(actaim_proto::FILE_DESCRIPTOR_SET)
-        .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+    // Both reflection versions: grpcurl speaks v1, Python's grpcio-reflection
+    // client, grpcui and older grpcurl speak v1alpha.
+    let descriptors = || {
+        tonic_reflection::server::Builder::configure()
+            .register_encoded_file_descriptor_set(actaim_proto::FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+    };
+    let reflection_v1 = descriptors()
         .build_v1()
+        .inspect_err(|e| tracing::warn!("server reflection v1 is off: {e}"))
+        .ok();
+    let reflection_v1alpha = descriptors()
+        .build_v1alpha()
+        .inspect_err(|e| tracing::warn!("server reflection v1alpha is off: {e}"))
         .ok();
     let recovery = shared.spawn_store_recovery(std::time::Duration::from_secs(1));
+    let notice = shared.spawn_encoder_wait_notice(std::time::Duration::from_secs(30));
     let service = tonic::service::interceptor::InterceptedService::new(
         CoordinatorServer::new(CoordinatorService { shared })
             .max_decoding_message_size(MAX_MESSAGE_BYTES)
@@ -454,12 +507,16 @@ pub async fn serve_tls(
             builder.tls_config(tonic::transport::ServerTlsConfig::new().identity(identity))?;
     }
     let mut router = builder.add_service(health).add_service(service);
-    if let Some(r) = reflection {
+    if let Some(r) = reflection_v1 {
+        router = router.add_service(r);
+    }
+    if let Some(r) = reflection_v1alpha {
         router = router.add_service(r);
     }
     let served = router
         .serve_with_incoming_shutdown(incoming, shutdown)
         .await;
     recovery.abort();
+    notice.abort();
     served
 }

@@ -82,10 +82,18 @@ fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
         3
     );
     assert_eq!(c.status().phase, "waiting_for_encoder");
-    assert!(matches!(
-        c.lease(&w, 8, 5).unwrap(),
-        LeaseOutcome::RetryAfterMs(_)
-    ));
+    // The worker is told why it waits and how to end the wait.
+    match c.lease(&w, 8, 5).unwrap() {
+        LeaseOutcome::Retry { reason, .. } => {
+            assert!(reason.starts_with("waiting for an encoder"), "{reason}");
+            assert!(reason.contains("3 interactions"), "{reason}");
+            assert!(
+                reason.contains("--publish") && reason.contains("--encoder FILE"),
+                "{reason}"
+            );
+        }
+        other => panic!("expected a retry, got {other:?}"),
+    }
     assert_eq!(c.publish_encoder(vec![1, 2, 3]).unwrap(), 1);
     // Round 0: 4 random actions, labeled.
     let r0 = lease(&mut c, &w, 6);
@@ -94,10 +102,16 @@ fn a_campaign_runs_bootstrap_then_rounds_and_finishes() {
     c.report(&w, r0.lease_id, &results(&r0, "s1", true), 7)
         .unwrap();
     // Round 1 waits for round 0 to count.
-    assert!(matches!(
-        c.lease(&w, 8, 8).unwrap(),
-        LeaseOutcome::RetryAfterMs(_)
-    ));
+    match c.lease(&w, 8, 8).unwrap() {
+        LeaseOutcome::Retry { reason, .. } => {
+            assert_eq!(
+                reason,
+                "the next rounds start when the 4 actions out with workers are in committed \
+                 shards (open leases: 1)"
+            );
+        }
+        other => panic!("expected a retry, got {other:?}"),
+    }
     c.commit_shard(&w, "s1", 100, 4, "/x/s1.mcap", SHA, 9)
         .unwrap();
     let r1 = lease(&mut c, &w, 10);
@@ -378,7 +392,7 @@ fn two_tasks_committed(
             match c.lease(w, 8, now).unwrap() {
                 LeaseOutcome::Lease(l) => held.push((w, l)),
                 LeaseOutcome::Done => done += 1,
-                LeaseOutcome::RetryAfterMs(_) => {}
+                LeaseOutcome::Retry { .. } => {}
             }
             now += 1;
         }
@@ -536,7 +550,7 @@ fn an_encoder_given_before_the_bootstrap_leaves_the_total_what_will_be_counted()
         c.install_planned(planned).unwrap();
         match c.lease(&w, 8, now).unwrap() {
             LeaseOutcome::Done => break,
-            LeaseOutcome::RetryAfterMs(_) => {}
+            LeaseOutcome::Retry { .. } => {}
             LeaseOutcome::Lease(l) if l.needs_observation => c
                 .report_observation(&w, l.lease_id, &points(), &[2.0, 0.0, 1.0], now)
                 .unwrap(),

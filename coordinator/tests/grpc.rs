@@ -228,6 +228,73 @@ async fn bad_requests_get_their_codes_and_messages() {
     assert_eq!(e.code(), Code::NotFound);
 }
 
+/// Lists the services over one reflection version and fetches the file
+/// that defines the Coordinator; both versions share their message shapes.
+macro_rules! reflect {
+    ($url:expr, $pb:path) => {{
+        use $pb as r;
+        let channel = Channel::from_shared($url.to_string())
+            .unwrap()
+            .connect()
+            .await
+            .unwrap();
+        let mut client = r::server_reflection_client::ServerReflectionClient::new(channel);
+        let ask = |m| r::ServerReflectionRequest {
+            host: String::new(),
+            message_request: Some(m),
+        };
+        let requests = vec![
+            ask(r::server_reflection_request::MessageRequest::ListServices(
+                String::new(),
+            )),
+            ask(
+                r::server_reflection_request::MessageRequest::FileContainingSymbol(
+                    "actaim.v1.Coordinator".into(),
+                ),
+            ),
+        ];
+        let mut answers = client
+            .server_reflection_info(tokio_stream::iter(requests))
+            .await
+            .unwrap()
+            .into_inner();
+        let mut services = Vec::new();
+        let mut files = 0;
+        while let Some(a) = tokio_stream::StreamExt::next(&mut answers).await {
+            match a.unwrap().message_response.unwrap() {
+                r::server_reflection_response::MessageResponse::ListServicesResponse(l) => {
+                    services.extend(l.service.into_iter().map(|s| s.name));
+                }
+                r::server_reflection_response::MessageResponse::FileDescriptorResponse(f) => {
+                    files += f.file_descriptor_proto.len();
+                }
+                other => panic!("unexpected reflection answer {other:?}"),
+            }
+        }
+        (services, files)
+    }};
+}
+
+#[tokio::test]
+async fn reflection_answers_in_v1_and_v1alpha() {
+    let dir = tempfile::tempdir().unwrap();
+    let (url, _stop) = server(dir.path()).await;
+    let v1 = reflect!(url, tonic_reflection::pb::v1);
+    // v1alpha is what Python's grpcio-reflection, grpcui and older grpcurl speak.
+    let v1alpha = reflect!(url, tonic_reflection::pb::v1alpha);
+    for (services, files) in [v1, v1alpha] {
+        assert!(
+            services.iter().any(|s| s == "actaim.v1.Coordinator"),
+            "{services:?}"
+        );
+        assert!(
+            services.iter().any(|s| s == "grpc.health.v1.Health"),
+            "{services:?}"
+        );
+        assert!(files >= 1, "no descriptor for actaim.v1.Coordinator");
+    }
+}
+
 #[tokio::test]
 async fn encoders_round_trip_and_health_answers() {
     let dir = tempfile::tempdir().unwrap();

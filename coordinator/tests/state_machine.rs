@@ -370,7 +370,7 @@ impl Model {
                     self.check_invariants();
                     return;
                 }
-                LeaseOutcome::RetryAfterMs(_) => {}
+                LeaseOutcome::Retry { .. } => {}
                 LeaseOutcome::Lease(l) if l.needs_observation => {
                     self.c()
                         .report_observation(&id, l.lease_id, &points(), &[2.0, 0.0, 1.0], now)

@@ -87,6 +87,19 @@ pub fn start_coordinator_args(
     port: u16,
     extra: &[&str],
 ) -> (Proc, u16) {
+    start_coordinator_logged(campaign, data, encoder, port, extra, Stdio::null())
+}
+
+/// [`start_coordinator_args`] with the coordinator's log (stderr, at info)
+/// sent to `log`.
+pub fn start_coordinator_logged(
+    campaign: &Path,
+    data: &Path,
+    encoder: Option<&Path>,
+    port: u16,
+    extra: &[&str],
+    log: Stdio,
+) -> (Proc, u16) {
     let listen = format!("127.0.0.1:{port}");
     let mut command = Command::new(BIN);
     command
@@ -106,9 +119,9 @@ pub fn start_coordinator_args(
     }
     let mut child = command
         .env("ACTAIM_TOKEN", "secret")
-        .env("RUST_LOG", "warn")
+        .env("RUST_LOG", "info")
         .stdout(Stdio::piped())
-        .stderr(Stdio::null())
+        .stderr(log)
         .spawn()
         .unwrap();
     let stdout = child.stdout.take().unwrap();

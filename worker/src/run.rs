@@ -129,6 +129,7 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
     // simulation: at most one is in flight.
     let mut in_flight: Option<tokio::task::JoinHandle<Result<(u64, u64)>>> = None;
     let batch = reg.max_batch.max(1);
+    let mut waiting = WaitLog::default();
     while !stop.load(Ordering::SeqCst) {
         let resp = with_retry("lease", options.patience, || {
             let mut c = client.clone();
@@ -140,13 +141,17 @@ pub async fn run(options: WorkerOptions, stop: Arc<AtomicBool>) -> Result<Worker
         })
         .await?;
         let lease = match resp.outcome {
-            Some(pb::lease_batch_response::Outcome::Lease(l)) => l,
+            Some(pb::lease_batch_response::Outcome::Lease(l)) => {
+                waiting.end();
+                l
+            }
             Some(pb::lease_batch_response::Outcome::RetryAfterMs(_)) if in_flight.is_some() => {
                 // The work left may wait on this worker's own commit.
                 settle(&mut summary, in_flight.take()).await?;
                 continue;
             }
             Some(pb::lease_batch_response::Outcome::RetryAfterMs(ms)) => {
+                waiting.tell(&resp.wait_reason);
                 let wait = Duration::from_millis(u64::from(ms.clamp(10, 5000)));
                 tokio::time::sleep(wait).await;
                 summary.idle_s += wait.as_secs_f64();
@@ -576,4 +581,41 @@ async fn report_and_commit(
         committed.push(s.file_name.clone());
     }
     Ok((counted, shards.len() as u64))
+}
+
+/// Logs why the coordinator has no work, once a wait has lasted a few
+/// seconds (short waits between rounds are normal), then when the reason
+/// changes (counts aside) and every half minute while it lasts.
+#[derive(Default)]
+struct WaitLog {
+    since: Option<std::time::Instant>,
+    said: Option<(String, std::time::Instant)>,
+}
+
+impl WaitLog {
+    const QUIET: Duration = Duration::from_secs(5);
+    const REPEAT: Duration = Duration::from_secs(30);
+
+    fn tell(&mut self, reason: &str) {
+        let since = *self.since.get_or_insert_with(std::time::Instant::now);
+        if reason.is_empty() || since.elapsed() < Self::QUIET {
+            return;
+        }
+        let kind: String = reason.chars().filter(|c| !c.is_ascii_digit()).collect();
+        let fresh = match &self.said {
+            Some((k, at)) => *k != kind || at.elapsed() >= Self::REPEAT,
+            None => true,
+        };
+        if fresh {
+            tracing::info!(
+                "no work for {:.0} s: {reason}",
+                since.elapsed().as_secs_f64()
+            );
+            self.said = Some((kind, std::time::Instant::now()));
+        }
+    }
+
+    fn end(&mut self) {
+        *self = Self::default();
+    }
 }

@@ -106,11 +106,10 @@ impl Campaign {
             }
             // Adaptive rounds wait on other workers' commits (milliseconds
             // away); the bootstrap waits on the trainer (minutes away).
-            return Ok(LeaseOutcome::RetryAfterMs(if self.phase_bootstrap() {
-                1000
-            } else {
-                50
-            }));
+            return Ok(LeaseOutcome::Retry {
+                after_ms: if self.phase_bootstrap() { 1000 } else { 50 },
+                reason: self.wait_reason(),
+            });
         };
         if Some(task) != self.last_task.get(worker).copied() {
             self.cursor = (task + 1) % self.tasks.len();
@@ -189,6 +188,35 @@ impl Campaign {
             }
         }
         Ok(None)
+    }
+
+    /// Why a lease request finds no work.
+    fn wait_reason(&self) -> String {
+        if self.waiting_for_encoder() {
+            return self.encoder_wait_message();
+        }
+        let open = self.leases.active_count();
+        // Handed out (leased, or reported) but not yet in a committed shard.
+        let out: u32 = self
+            .runtime
+            .iter()
+            .flat_map(|r| r.open_by_round.values())
+            .sum();
+        if self.phase_bootstrap() {
+            return format!(
+                "the bootstrap's last {out} actions are out with workers (open leases: {open}) \
+                 until their shards are committed"
+            );
+        }
+        let planning = self.runtime.iter().filter(|r| r.planning).count();
+        if planning > 0 {
+            format!("the next rounds of {planning} tasks are being planned (open leases: {open})")
+        } else {
+            format!(
+                "the next rounds start when the {out} actions out with workers are in committed \
+                 shards (open leases: {open})"
+            )
+        }
     }
 
     /// Expires leases past their deadline: their uncounted actions go back

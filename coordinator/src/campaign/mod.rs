@@ -59,8 +59,14 @@ pub fn worker_expiry_ms(lease_timeout_s: f32) -> i64 {
 pub enum LeaseOutcome {
     /// Work.
     Lease(GrantedLease),
-    /// Nothing now; ask again after this many ms.
-    RetryAfterMs(u32),
+    /// Nothing now; ask again after `after_ms`. `reason` says why, in
+    /// words for the worker's log.
+    Retry {
+        /// How long to wait.
+        after_ms: u32,
+        /// Why there is no work.
+        reason: String,
+    },
     /// The campaign is finished.
     Done,
 }
@@ -498,6 +504,57 @@ impl Campaign {
         self.counters.encoder_version == 0
     }
 
+    /// No encoder yet and every bootstrap action counted: nothing moves
+    /// until one is published.
+    pub fn waiting_for_encoder(&self) -> bool {
+        self.phase_bootstrap()
+            && (self.config.bootstrap_actions_per_task == 0
+                || self
+                    .tasks
+                    .iter()
+                    .zip(&self.runtime)
+                    .all(|(t, rt)| t.bootstrap_generated && rt.open_in(BOOTSTRAP_ROUND) == 0))
+    }
+
+    /// At start, without an encoder: what the workers will do, and what
+    /// the campaign then waits for.
+    pub fn encoder_start_message(&self) -> Option<String> {
+        if !self.phase_bootstrap() {
+            return None;
+        }
+        let per_task = self.config.bootstrap_actions_per_task;
+        Some(if per_task == 0 {
+            self.encoder_wait_message()
+        } else {
+            format!(
+                "no encoder yet: workers collect the bootstrap ({per_task} unlabeled actions \
+                 per task, {} in all), then wait until an encoder is published \
+                 (`actaim train campaign --coordinator URL` does it, or `actaim train \
+                 autoencoder --shards DIR --out DIR --publish URL`; or restart with `--encoder FILE`)",
+                u64::from(per_task) * self.tasks.len() as u64
+            )
+        })
+    }
+
+    /// What a person must do for a campaign waiting for an encoder.
+    pub fn encoder_wait_message(&self) -> String {
+        let how = "publish one with `actaim train autoencoder --shards DIR --out DIR --publish URL` \
+                   (or run `actaim train campaign --coordinator URL`, which does it), \
+                   or restart the coordinator with `--encoder FILE`";
+        if self.config.bootstrap_actions_per_task == 0 {
+            format!(
+                "waiting for an encoder: this campaign has no bootstrap \
+                 (bootstrap_actions_per_task = 0), so it needs one given: {how}"
+            )
+        } else {
+            let committed: u64 = self.tasks.iter().map(|t| t.completed).sum();
+            format!(
+                "waiting for an encoder: the bootstrap is collected ({committed} interactions \
+                 in committed shards) and adaptive rounds need an encoder to label with: {how}"
+            )
+        }
+    }
+
     fn task_finished(&self, task: usize) -> bool {
         self.tasks[task].round == Some(self.config.rounds - 1) && !self.runtime[task].any_open()
     }
@@ -571,17 +628,11 @@ impl Campaign {
             .count() as u64;
         let finished =
             !self.phase_bootstrap() && (0..self.tasks.len()).all(|t| self.task_finished(t));
-        let bootstrap_done = self.config.bootstrap_actions_per_task == 0
-            || self
-                .tasks
-                .iter()
-                .zip(&self.runtime)
-                .all(|(t, rt)| t.bootstrap_generated && rt.open_in(BOOTSTRAP_ROUND) == 0);
         let phase = if finished {
             "done"
         } else if !self.phase_bootstrap() {
             "adaptive"
-        } else if bootstrap_done {
+        } else if self.waiting_for_encoder() {
             "waiting_for_encoder"
         } else {
             "bootstrap"
