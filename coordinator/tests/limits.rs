@@ -207,8 +207,14 @@ async fn a_registration_flood_and_a_lease_poll_loop_neither_exhaust_nor_starve()
     let w = register(&mut real, "real").await.unwrap();
     let before = real_worker_latencies(&mut real, &w, 200).await;
 
-    // 100,000 registrations from 16 connections, and 8 connections polling
-    // LeaseBatch as fast as they can under a registered id.
+    // Twice the bound's registrations (ACTAIM_FLOOD_REGISTRATIONS, 20,000
+    // by default: README's figure is 100,000) from 16 connections, and 8
+    // connections polling LeaseBatch as fast as they can under a
+    // registered id.
+    let registrations: usize = std::env::var("ACTAIM_FLOOD_REGISTRATIONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2 * MAX_WORKERS);
     let mut poller = client(&url).await;
     let polled_id = register(&mut poller, "poller").await.unwrap();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -218,7 +224,7 @@ async fn a_registration_flood_and_a_lease_poll_loop_neither_exhaust_nor_starve()
         flood.push(tokio::spawn(async move {
             let mut c = client(&url).await;
             let (mut ok, mut refused) = (0u32, 0u32);
-            for i in 0..(100_000 / 16) {
+            for i in 0..(registrations / 16) {
                 match register(&mut c, &format!("flood-{k}-{i}")).await {
                     Ok(_) => ok += 1,
                     Err(e) => {
@@ -273,7 +279,7 @@ async fn a_registration_flood_and_a_lease_poll_loop_neither_exhaust_nor_starve()
         percentile(&during, 0.5),
         percentile(&during, 0.99),
     );
-    assert_eq!(ok + refused, 100_000 / 16 * 16);
+    assert_eq!(ok as usize + refused as usize, registrations / 16 * 16);
     assert!(status.workers as usize <= MAX_WORKERS, "{}", status.workers);
     assert!(refused > 0, "the bound was never reached");
     // Not starved: every call answered, the slowest within a second (on

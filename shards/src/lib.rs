@@ -75,6 +75,7 @@ mod decode;
 pub mod dir;
 pub mod error;
 mod group;
+mod guard;
 mod index;
 pub mod inspect;
 mod meta;

@@ -139,6 +139,11 @@ impl ShardReader {
             path: path.clone(),
             reason,
         };
+        if !crate::guard::summary_fits(&mmap) {
+            return Err(truncated(
+                "a record of the summary section claims more bytes than it holds".to_owned(),
+            ));
+        }
         let summary = match Summary::read(&mmap) {
             Ok(Some(summary)) => summary,
             Ok(None) => return Err(truncated("no summary section".to_owned())),
@@ -211,6 +216,7 @@ impl ShardReader {
     pub fn tasks(&self) -> Result<Vec<TaskSummary>> {
         for idx in &self.summary.metadata_indexes {
             if idx.name == index::INDEX_NAME
+                && crate::guard::record_at_fits(&self.mmap, idx.offset, idx.length)
                 && let Some(tasks) = mcap::read::metadata(&self.mmap, idx)
                     .ok()
                     .as_ref()

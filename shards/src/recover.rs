@@ -127,7 +127,9 @@ pub fn recover(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Reco
     }
     // A stream can also end cleanly at a record boundary short of the
     // summary: only a readable summary says the input was whole.
-    if !matches!(mcap::Summary::read(&mmap[..]), Ok(Some(_))) {
+    if !crate::guard::summary_fits(&mmap[..])
+        || !matches!(mcap::Summary::read(&mmap[..]), Ok(Some(_)))
+    {
         report.truncated = true;
     }
     let info = out.commit()?;

@@ -145,6 +145,12 @@ impl Iterator for Messages<'_> {
                 Ok(LinearReadEvent::Record { data, opcode }) => (opcode, data),
                 Err(e) => return Some(Err(e)),
             };
+            if !crate::guard::record_fits(opcode, data) {
+                return Some(Err(McapError::RecordTooLarge {
+                    opcode,
+                    len: data.len() as u64,
+                }));
+            }
             match mcap::parse_record(opcode, data) {
                 Ok(Record::Channel(channel)) => {
                     self.channels
