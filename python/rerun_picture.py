@@ -8,7 +8,6 @@ from above with the gripper's path, into one PNG.
 """
 
 import pathlib
-import subprocess
 import sys
 import tempfile
 
@@ -16,16 +15,9 @@ import numpy as np
 from PIL import Image, ImageDraw
 from rerun.chunk import RrdReader
 
+from rerun_check import run as rerun_cli  # this folder: one home for calling rerun
+
 PANEL = 256
-
-
-def convert(shard, rrd):
-    rerun = pathlib.Path(sys.executable).with_name("rerun")
-    done = subprocess.run(
-        [str(rerun), "mcap", "convert", shard, "-o", rrd], capture_output=True, text=True
-    )
-    if done.returncode != 0:
-        sys.exit(f"rerun mcap convert failed:\n{done.stderr}")
 
 
 def first_values(rrd):
@@ -107,7 +99,7 @@ def main(argv):
     shard, out = argv
     with tempfile.TemporaryDirectory() as tmp:
         rrd = str(pathlib.Path(tmp) / "shard.rrd")
-        convert(shard, rrd)
+        rerun_cli(["mcap", "convert", shard, "-o", rrd])
         values = first_values(rrd)
         path = []
         for chunk in RrdReader(rrd).stream():
