@@ -21,8 +21,9 @@ PANEL = 256
 
 
 def first_values(rrd):
-    """Per (entity, component), the values of the first time row."""
-    found = {}
+    """Per (entity, component), the values of the first time row; and the
+    gripper's positions, in order."""
+    found, path = {}, []
     for chunk in RrdReader(rrd).stream():
         if chunk.is_static:
             continue
@@ -31,9 +32,11 @@ def first_values(rrd):
             meta = {k.decode(): v.decode() for k, v in (field.metadata or {}).items()}
             component = meta.get("rerun:component")
             key = (chunk.entity_path, component)
+            if key == ("/interaction/gripper", "Transform3D:translation"):
+                path += [row[0] for row in column.to_pylist() if row]
             if component and key not in found:
                 found[key] = column.to_pylist()
-    return found
+    return found, path
 
 
 def image(values, entity):
@@ -100,16 +103,7 @@ def main(argv):
     with tempfile.TemporaryDirectory() as tmp:
         rrd = str(pathlib.Path(tmp) / "shard.rrd")
         rerun_cli(["mcap", "convert", shard, "-o", rrd])
-        values = first_values(rrd)
-        path = []
-        for chunk in RrdReader(rrd).stream():
-            if chunk.entity_path == "/interaction/gripper" and not chunk.is_static:
-                rb = chunk.to_record_batch()
-                names = [
-                    dict(f.metadata or {}).get(b"rerun:component", b"").decode() for f in rb.schema
-                ]
-                col = rb.columns[names.index("Transform3D:translation")]
-                path += [row[0] for row in col.to_pylist() if row]
+        values, path = first_values(rrd)
         panels = [
             ("depth before (rerun Image)", depth_panel(image(values, "/task/depth_before"))),
             ("labels before", label_panel(image(values, "/task/labels_before"))),

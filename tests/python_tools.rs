@@ -30,17 +30,20 @@ actions_per_round = 8
 
 const REPO: &str = env!("CARGO_MANIFEST_DIR");
 
-/// The venv's `bin/`, installed on first use.
-fn python_bin() -> PathBuf {
-    let o = Command::new(Path::new(REPO).join("scripts/python-env"))
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "scripts/python-env failed:\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    PathBuf::from(String::from_utf8(o.stdout).unwrap().trim()).join("bin")
+/// The venv's `bin/`, installed on first use (asked once per test binary).
+fn python_bin() -> &'static Path {
+    static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BIN.get_or_init(|| {
+        let o = Command::new(Path::new(REPO).join("scripts/python-env"))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "scripts/python-env failed:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        PathBuf::from(String::from_utf8(o.stdout).unwrap().trim()).join("bin")
+    })
 }
 
 fn python(args: &[&str]) -> Output {
@@ -194,7 +197,6 @@ fn shards_read_the_same_through_the_official_mcap_reader_and_rerun() {
     assert!(wait(&mut worker, Duration::from_secs(120)).success());
     let files = actaim_shards::committed_shards(&shards).unwrap();
     assert!(!files.is_empty());
-    let bin = python_bin();
     for shard in &files {
         let ours = ours(shard);
         let name = shard.display().to_string();
@@ -274,14 +276,11 @@ fn shards_read_the_same_through_the_official_mcap_reader_and_rerun() {
 
         // rerun's converter and check, and what it made of each channel.
         let rrd = dir.path().join("shard.rrd");
-        let o = Command::new(bin.join("python"))
-            .args([
-                &format!("{REPO}/python/rerun_check.py"),
-                &name,
-                rrd.to_str().unwrap(),
-            ])
-            .output()
-            .unwrap();
+        let o = python(&[
+            &format!("{REPO}/python/rerun_check.py"),
+            &name,
+            rrd.to_str().unwrap(),
+        ]);
         let rerun: serde_json::Value =
             serde_json::from_str(&stdout_of(&o, "rerun_check.py")).unwrap();
         let has = |path: &str, archetype: &str| {

@@ -179,6 +179,12 @@ fn decode_all<K: Clone + Ord, V: serde::de::DeserializeOwned>(
         .collect()
 }
 
+/// The ways to give a campaign its encoder, for the messages that say it
+/// waits for one.
+const HOW_TO_GIVE_AN_ENCODER: &str = "publish one with `actaim train autoencoder --shards DIR \
+    --out DIR --publish URL` (or run `actaim train campaign --coordinator URL`, which does it), \
+    or restart the coordinator with `--encoder FILE`";
+
 impl Campaign {
     /// Opens the campaign stored in `data_dir` (creating it from `config`
     /// on first start). A restarted coordinator resumes from the store; its
@@ -528,9 +534,7 @@ impl Campaign {
         } else {
             format!(
                 "no encoder yet: workers collect the bootstrap ({per_task} unlabeled actions \
-                 per task, {} in all), then wait until an encoder is published \
-                 (`actaim train campaign --coordinator URL` does it, or `actaim train \
-                 autoencoder --shards DIR --out DIR --publish URL`; or restart with `--encoder FILE`)",
+                 per task, {} in all), then wait until an encoder is given: {HOW_TO_GIVE_AN_ENCODER}",
                 u64::from(per_task) * self.tasks.len() as u64
             )
         })
@@ -538,9 +542,7 @@ impl Campaign {
 
     /// What a person must do for a campaign waiting for an encoder.
     pub fn encoder_wait_message(&self) -> String {
-        let how = "publish one with `actaim train autoencoder --shards DIR --out DIR --publish URL` \
-                   (or run `actaim train campaign --coordinator URL`, which does it), \
-                   or restart the coordinator with `--encoder FILE`";
+        let how = HOW_TO_GIVE_AN_ENCODER;
         if self.config.bootstrap_actions_per_task == 0 {
             format!(
                 "waiting for an encoder: this campaign has no bootstrap \
