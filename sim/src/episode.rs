@@ -11,6 +11,10 @@ use crate::error::{Error, Result};
 use crate::gripper::{FINGERTIP_OFFSET_M, Gripper};
 use crate::scene::Scene;
 
+/// How far beyond a limit (in fractions of the DoF's range) a joint may end
+/// before the episode counts as diverged.
+pub const OUT_OF_RANGE: f32 = 1.0;
+
 /// One sample of the gripper's trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GripperSample {
@@ -174,13 +178,22 @@ pub fn execute(scene: &mut Scene, action: &Action) -> Result<Outcome> {
 
     let positions_after = scene.positions();
     let fractions_after = scene.fractions();
+    // A joint more than its whole range beyond a limit is the solver blowing
+    // up as surely as a NaN: a random action spun faucet_0's lever to -1e6
+    // ranges, and pushed door_0's leaf five ranges round its hinge
+    // (`actaim bench peers` found both; the peers kept them in range).
     let diverged = if !positions_after.iter().all(|p| p.is_finite()) {
-        Some("a joint position")
+        Some("a joint position is not finite")
     } else if !trajectory
         .iter()
         .all(|s| s.palm_position.is_finite() && s.palm_rotation.is_finite())
     {
-        Some("the gripper's pose")
+        Some("the gripper's pose is not finite")
+    } else if fractions_after
+        .iter()
+        .any(|f| !(-OUT_OF_RANGE..=1.0 + OUT_OF_RANGE).contains(f))
+    {
+        Some("a joint ended more than its range beyond a limit")
     } else {
         None
     };

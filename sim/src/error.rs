@@ -21,14 +21,23 @@ pub enum Error {
     #[error("invalid configuration: {0}")]
     InvalidConfig(String),
     /// The physics blew up during an episode (a joint position or the
-    /// gripper's pose became NaN or infinite): nothing can be measured.
-    /// Callers treat it like a rejected action: nothing moved.
-    #[error("{object}: the simulation diverged ({what} is not finite)")]
+    /// gripper's pose became NaN or infinite, or a joint ended more than its
+    /// whole range beyond a limit): nothing can be measured. Callers treat
+    /// it like a rejected action: nothing moved.
+    #[error("{object}: the simulation diverged ({what})")]
     Diverged {
         /// The object's name.
         object: String,
         /// What went non-finite.
         what: String,
+    },
+    /// A file could not be written (`actaim bench peers`' exported work).
+    #[error("{}: {cause}", path.display())]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        cause: std::io::Error,
     },
     /// rapier3d-urdf could not build what validation let through.
     #[error("{object}: physics model: {message}")]

@@ -194,3 +194,124 @@ impl Gripper {
         ]
     }
 }
+
+/// Mass of the palm in engines that drive it through joints (ours is
+/// kinematic and has none).
+const PALM_MASS_KG: f32 = 0.5;
+/// Travel of each of the peers' base joints: metres for x, y, z, radians
+/// for roll, pitch, yaw.
+const BASE_TRAVEL: f32 = 7.0;
+
+/// The gripper as a URDF, for engines that take one (`actaim bench peers`):
+/// a fixed `world` link, six position-controlled base joints (x, y, z
+/// prismatic, then roll, pitch, yaw revolute, so that the palm's rotation is
+/// `Rx(roll) Ry(pitch) Rz(yaw)`), the palm, and the two fingers on prismatic
+/// joints whose coordinate is the stroke, as in [`Gripper::insert`].
+/// Joint names: `base_x`, `base_y`, `base_z`, `base_roll`, `base_pitch`,
+/// `base_yaw`, `finger_left` (+y), `finger_right` (-y).
+pub fn gripper_urdf() -> String {
+    let dummy = |name: &str| {
+        format!(
+            r#"  <link name="{name}">
+    <inertial><mass value="0.01"/><inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial>
+  </link>
+"#
+        )
+    };
+    let boxed = |name: &str, mass: f32, half: Vec3, z: f32| {
+        let s = 2.0 * half;
+        let i = |a: f32, b: f32| mass * (a * a + b * b) / 12.0;
+        format!(
+            r#"  <link name="{name}">
+    <inertial><origin xyz="0 0 {z}"/><mass value="{mass}"/><inertia ixx="{}" ixy="0" ixz="0" iyy="{}" iyz="0" izz="{}"/></inertial>
+    <visual><origin xyz="0 0 {z}"/><geometry><box size="{} {} {}"/></geometry></visual>
+    <collision><origin xyz="0 0 {z}"/><geometry><box size="{} {} {}"/></geometry></collision>
+  </link>
+"#,
+            i(s.y, s.z),
+            i(s.x, s.z),
+            i(s.x, s.y),
+            s.x,
+            s.y,
+            s.z,
+            s.x,
+            s.y,
+            s.z
+        )
+    };
+    let joint = |name: &str,
+                 kind: &str,
+                 parent: &str,
+                 child: &str,
+                 origin: Vec3,
+                 axis: Vec3,
+                 lo: f32,
+                 hi: f32,
+                 effort: f32| {
+        format!(
+            r#"  <joint name="{name}" type="{kind}">
+    <parent link="{parent}"/><child link="{child}"/>
+    <origin xyz="{} {} {}" rpy="0 0 0"/><axis xyz="{} {} {}"/>
+    <limit lower="{lo}" upper="{hi}" effort="{effort}" velocity="10"/>
+  </joint>
+"#,
+            origin.x, origin.y, origin.z, axis.x, axis.y, axis.z
+        )
+    };
+    let mut urdf = String::from("<?xml version=\"1.0\"?>\n<robot name=\"actaim_gripper\">\n");
+    urdf.push_str(&dummy("world"));
+    let chain = [
+        ("base_x", "prismatic", Vec3::X, "slide_x"),
+        ("base_y", "prismatic", Vec3::Y, "slide_y"),
+        ("base_z", "prismatic", Vec3::Z, "slide_z"),
+        ("base_roll", "revolute", Vec3::X, "turn_roll"),
+        ("base_pitch", "revolute", Vec3::Y, "turn_pitch"),
+        ("base_yaw", "revolute", Vec3::Z, "palm"),
+    ];
+    let mut parent = "world";
+    for (name, kind, axis, child) in chain {
+        if child == "palm" {
+            urdf.push_str(&boxed(
+                "palm",
+                PALM_MASS_KG,
+                PALM_HALF_EXTENTS_M,
+                PALM_CENTER_Z_M,
+            ));
+        } else {
+            urdf.push_str(&dummy(child));
+        }
+        urdf.push_str(&joint(
+            name,
+            kind,
+            parent,
+            child,
+            Vec3::ZERO,
+            axis,
+            -BASE_TRAVEL,
+            BASE_TRAVEL,
+            1.0e4,
+        ));
+        parent = child;
+    }
+    for (name, side) in [("finger_left", 1.0f32), ("finger_right", -1.0)] {
+        let link = format!("{name}_pad");
+        urdf.push_str(&boxed(&link, FINGER_MASS_KG, FINGER_HALF_EXTENTS_M, 0.0));
+        urdf.push_str(&joint(
+            name,
+            "prismatic",
+            "palm",
+            &link,
+            finger_offset(side, 0.0),
+            Vec3::new(0.0, side, 0.0),
+            0.0,
+            FINGER_STROKE_M,
+            1.0e3,
+        ));
+    }
+    urdf.push_str("</robot>\n");
+    urdf
+}
+
+/// Finger-motor gains (stiffness N/m, damping N s/m): what peers use for
+/// the fingers' position control.
+pub const FINGER_GAINS: (f32, f32) = (FINGER_STIFFNESS, FINGER_DAMPING);

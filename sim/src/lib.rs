@@ -18,6 +18,8 @@
 //! - [`observe`]: cameras around an object, depth, point cloud, TSDF.
 //! - [`random_policy`]: uniform random actions (round 0, the random baseline).
 //! - [`bench`]: the measured workloads behind `actaim bench sim`.
+//! - [`peers`]: the work `actaim bench peers` gives other simulators, done
+//!   here too.
 
 pub mod action;
 pub mod bench;
@@ -29,6 +31,7 @@ pub mod gripper;
 mod meshes;
 pub mod model;
 pub mod observe;
+pub mod peers;
 pub mod random_policy;
 pub mod scene;
 

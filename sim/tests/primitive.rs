@@ -184,3 +184,58 @@ fn initial_states_put_joints_at_their_fractions() {
     );
     assert!(Scene::new(&m, 4, &config).is_err());
 }
+
+/// Two random actions of `actaim bench peers` (seed 2024) that blew the
+/// solver up without a NaN: faucet_0's lever ended -1e6 ranges from its
+/// limit, door_0's leaf five ranges round its hinge. Both are divergence,
+/// an error the workers and the evaluation treat as "nothing moved".
+#[test]
+fn a_joint_far_beyond_its_limits_is_divergence() {
+    use actaim_objects::Category;
+    use actaim_objects::library::object;
+    let config = SimConfig::default();
+    let cases = [
+        (
+            Category::Faucet,
+            0,
+            [
+                0.3477476,
+                -0.5610455,
+                -0.4408565,
+                0.6082312,
+                -0.12306416,
+                0.018389622,
+                0.070913374,
+                -0.76048774,
+                -0.07996163,
+                0.64441025,
+            ],
+        ),
+        (
+            Category::Door,
+            2,
+            [
+                -0.5035867,
+                -0.42361215,
+                -0.33339193,
+                0.67513186,
+                0.114976645,
+                -0.35869515,
+                1.5961633,
+                -0.13264398,
+                0.4827053,
+                0.8656796,
+            ],
+        ),
+    ];
+    for (category, state, vector) in cases {
+        let model = ObjectModel::from_spec(&object(category, 0).unwrap(), &config).unwrap();
+        let mut scene = Scene::new(&model, state, &config).unwrap();
+        match execute(&mut scene, &Action::from_vector(&vector)) {
+            Err(Error::Diverged { what, .. }) => {
+                assert!(what.contains("beyond a limit"), "{category}: {what}");
+            }
+            other => panic!("{category}: expected divergence, got {other:?}"),
+        }
+    }
+}

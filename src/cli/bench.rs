@@ -76,6 +76,29 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Against the peers: the same objects, gripper and scripted episode
+    /// in ours, PyBullet, MuJoCo and SAPIEN (from PyPI, installed by
+    /// scripts/peers-env), one core each; ours cross-checked on seeded
+    /// random actions.
+    Peers {
+        /// The smoke run: 8 random actions per object, 0.2 s per timing.
+        #[arg(long)]
+        quick: bool,
+        /// Random actions per object (default 200).
+        #[arg(long)]
+        random: Option<usize>,
+        /// Seconds per timing (default 2).
+        #[arg(long)]
+        seconds: Option<f64>,
+        /// Where to keep the exported work, the peers' outputs and the
+        /// disagreement pictures (default: a temporary folder, kept when it
+        /// holds pictures).
+        #[arg(long)]
+        dir: Option<std::path::PathBuf>,
+        /// One JSON object instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
     /// Episodes, depth images and TSDF fusion per second on one core.
     Sim {
         /// One JSON object instead of the table.
@@ -144,6 +167,19 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
             println!("libtorch threads: {}", r.threads);
             Ok(())
         }
+        BenchCommand::Peers {
+            quick,
+            random,
+            seconds,
+            dir,
+            json,
+        } => super::bench_peers::run(super::bench_peers::PeersArgs {
+            quick,
+            random,
+            seconds,
+            dir,
+            json,
+        }),
         BenchCommand::Scale {
             workers,
             seconds,
@@ -196,6 +232,15 @@ pub fn run(cmd: BenchCommand) -> anyhow::Result<()> {
                 "labeled interactions / s, one worker core".to_string(),
                 format!("{:.0}", r.interactions_per_s_per_core),
                 ">= 100".into(),
+            ]);
+            t.add_row([
+                "bare episodes / s of the same actions, one core".to_string(),
+                format!(
+                    "{:.0} (end to end is {:.0} % of it)",
+                    r.bare_episodes_per_s,
+                    100.0 * r.end_to_end_vs_bare
+                ),
+                ">= 90 %".into(),
             ]);
             t.add_row([
                 "scaling, 1 -> 2 worker processes".to_string(),

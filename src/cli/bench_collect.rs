@@ -21,6 +21,13 @@ const TOKEN: &str = "bench";
 pub struct CollectBench {
     /// Labeled interactions per second by one single-threaded worker process.
     pub interactions_per_s_per_core: f64,
+    /// The same actions (every interaction of that run's shards) executed
+    /// bare on one thread in this process: a fresh scene and the episode,
+    /// no observation, rendering, encoding, writing or reporting.
+    pub bare_episodes_per_s: f64,
+    /// End to end over bare: the share of a worker core that goes to the
+    /// simulation itself.
+    pub end_to_end_vs_bare: f64,
     /// Two processes' rate over twice one process's rate.
     pub scaling_1_to_2: f64,
     /// Lease hand-out p99 with 64 concurrent simulated workers.
@@ -157,6 +164,58 @@ fn end_to_end(
     Ok((done, seconds, committed))
 }
 
+/// Re-executes every interaction of the shards in `dir` on one thread: the
+/// scene of its task built fresh and the episode run, nothing else. The
+/// models are built before the clock starts.
+fn bare_episodes_per_s(dir: &Path) -> anyhow::Result<f64> {
+    let config = bench_campaign(36)?;
+    let sim: actaim_sim::SimConfig = match config.worker.get("sim") {
+        Some(v) => serde_json::from_value(v.clone())?,
+        None => actaim_sim::SimConfig::default(),
+    };
+    let mut models = std::collections::BTreeMap::new();
+    let mut work = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        if path.extension().is_none_or(|e| e != "mcap") {
+            continue;
+        }
+        let reader = actaim_shards::ShardReader::open(&path)?;
+        for record in reader.interactions() {
+            let record = record?;
+            let t = &record.task.task;
+            let key = (t.category.clone(), t.instance);
+            if !models.contains_key(&key) {
+                let model = actaim_sim::ObjectModel::of_object(
+                    None,
+                    &t.object,
+                    &t.category,
+                    t.instance,
+                    &sim,
+                )?;
+                models.insert(key.clone(), model);
+            }
+            work.push((key, t.state, record.interaction.action));
+        }
+    }
+    if work.is_empty() {
+        anyhow::bail!("no interactions in {}", dir.display());
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    pool.install(|| {
+        let start = Instant::now();
+        for (key, state, action) in &work {
+            let mut scene = actaim_sim::Scene::new(&models[key], *state, &sim)?;
+            // Rejected and diverged actions cost what they cost the worker.
+            let _ = std::hint::black_box(actaim_sim::execute(
+                &mut scene,
+                &actaim_sim::Action::from_vector(action),
+            ));
+        }
+        Ok(work.len() as f64 / start.elapsed().as_secs_f64())
+    })
+}
+
 /// 64 simulated workers run the worker's protocol (lease, report fake
 /// results, commit) without simulating: each spends the time one worker core
 /// would take on its batch (`per_core_rate` interactions/s, measured in the
@@ -265,6 +324,7 @@ pub fn run() -> anyhow::Result<CollectBench> {
         committed = c;
     }
     let rate1 = median(&mut folder_rates);
+    let bare = bare_episodes_per_s(&dir.path().join("one-0/shards"))?;
     let rate_s3 = median(&mut s3_rates);
     let two = dir.path().join("two");
     let (n2, s2, _) = end_to_end(&rt, &two, 2, &Store::folder(&two.join("shards")))?;
@@ -286,6 +346,8 @@ pub fn run() -> anyhow::Result<CollectBench> {
     lat.sort_by(f64::total_cmp);
     Ok(CollectBench {
         interactions_per_s_per_core: rate1,
+        bare_episodes_per_s: bare,
+        end_to_end_vs_bare: rate1 / bare,
         scaling_1_to_2: rate2 / (2.0 * rate1),
         lease_p99_ms: percentile(&lat, 0.99),
         lease_p50_ms: percentile(&lat, 0.5),

@@ -5,6 +5,7 @@ mod bench;
 #[cfg(feature = "torch")]
 mod bench_chaos;
 mod bench_collect;
+mod bench_peers;
 mod bench_scale;
 mod certs;
 mod cluster;
