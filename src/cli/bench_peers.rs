@@ -251,7 +251,18 @@ fn disagreement_pictures(
     engine: &str,
     a: &Agreement,
 ) -> anyhow::Result<Vec<PathBuf>> {
-    let cases: Vec<_> = a.disagreements.iter().take(PICTURES_PER_PEER).collect();
+    // The first disagreement of each object, then the next ones, up to
+    // the count: every object shown where it can be.
+    let mut cases: Vec<&(usize, usize)> = Vec::new();
+    for k in 0..work.objects.len() {
+        cases.extend(a.disagreements.iter().find(|(o, _)| *o == k));
+    }
+    for d in &a.disagreements {
+        if !cases.contains(&d) {
+            cases.push(d);
+        }
+    }
+    cases.truncate(PICTURES_PER_PEER);
     if cases.is_empty() {
         return Ok(Vec::new());
     }
@@ -350,8 +361,8 @@ fn print_tables(r: &PeersReport, work: &PeerWork) {
     t.add_row(ours);
     for p in &r.peers {
         let mut row = vec![p.run.engine.clone(), p.run.version.clone()];
-        if let Some(e) = &p.run.error {
-            row.push(format!("failed: {e}"));
+        if p.run.error.is_some() {
+            row.push("failed (below)".into());
             t.add_row(row);
             continue;
         }
@@ -377,12 +388,22 @@ fn print_tables(r: &PeersReport, work: &PeerWork) {
         for (d, ratio) in p.run.depth.iter().zip(&p.depth_ratio) {
             row.push(match (d.images_per_s, ratio) {
                 (Some(v), Some(x)) => format!("{} (ours x{x:.1})", fmt(v)),
-                _ => format!("failed: {}", d.error.as_deref().unwrap_or("no image")),
+                _ => "failed (below)".to_string(),
             });
         }
         t.add_row(row);
     }
     println!("{t}");
+    for p in &r.peers {
+        if let Some(e) = &p.run.error {
+            println!("{} failed: {e}", p.run.engine);
+        }
+        for d in &p.run.depth {
+            if let Some(e) = &d.error {
+                println!("{} depth {}x{} failed: {e}", p.run.engine, d.side, d.side);
+            }
+        }
+    }
     let mut w = Table::new();
     w.load_preset(UTF8_FULL_CONDENSED);
     w.set_header([

@@ -20,6 +20,21 @@ use crate::settings::CampaignSettings;
 /// single view, which `single_view_tsdf` matches).
 const TSDF_VIEWS: [usize; 5] = [0, 1, 2, 3, 4];
 
+/// The pose of every shape the camera sees in `scene` (gripper out), bit
+/// for bit (so that `-0.0` against `0.0` counts as a change: the render
+/// must be the same, not merely equal in value).
+fn poses_seen(scene: &Scene) -> Vec<[u32; 7]> {
+    scene
+        .render_scene(false)
+        .items
+        .iter()
+        .map(|i| {
+            let (t, q) = (i.world_from_shape.translation, i.world_from_shape.rotation);
+            [t.x, t.y, t.z, q.x, q.y, q.z, q.w].map(f32::to_bits)
+        })
+        .collect()
+}
+
 /// Everything a worker keeps about one task.
 pub struct TaskContext {
     /// The shard record's task key.
@@ -30,6 +45,10 @@ pub struct TaskContext {
     view: usize,
     /// The observation before any action.
     pub observation: Observation,
+    /// Where every shape the camera sees stood before any action: an
+    /// interaction that leaves them all where they were bit for bit sees
+    /// `observation.depth` again, with no render and no forward pass.
+    seen_before: Vec<[u32; 7]>,
     /// E(D0) and the encoder version it was computed with.
     code_before: Option<(u32, Vec<f32>)>,
 }
@@ -65,6 +84,7 @@ impl TaskContext {
             &TSDF_VIEWS
         };
         let observation = observe(&scene, &framing, view, tsdf_views, obs)?;
+        let seen_before = poses_seen(&scene);
         Ok(Self {
             key: TaskKey {
                 object: task.object.clone(),
@@ -78,6 +98,7 @@ impl TaskContext {
             state: task.state,
             view,
             observation,
+            seen_before,
             code_before: None,
         })
     }
@@ -188,23 +209,30 @@ impl TaskContext {
             }
             Err(e) => return Err(e.into()),
         };
-        let depth_after = match &outcome {
-            Some(_) => {
-                render_view(
-                    &scene,
-                    &self.framing,
-                    self.view,
-                    &settings.worker.observe,
-                    false,
-                )?
-                .1
-            }
-            None => self.observation.depth.clone(),
+        // Most interactions move nothing (a miss, a slip, a rejected start):
+        // the camera then sees exactly what it saw before, and rendering it
+        // again and encoding it again would give back D0 and E(D0) bit for
+        // bit, so both are reused.
+        let unchanged = outcome.is_none() || poses_seen(&scene) == self.seen_before;
+        let depth_after = if unchanged {
+            self.observation.depth.clone()
+        } else {
+            render_view(
+                &scene,
+                &self.framing,
+                self.view,
+                &settings.worker.observe,
+                false,
+            )?
+            .1
         };
         let (label, change, encoder_version) = match (encoder, &self.code_before) {
             (Some((version, enc)), Some((_, code0))) => {
-                let code1 = enc.encode(&depth_after)?;
-                let change = embedding_change(code0, &code1);
+                let change = if unchanged {
+                    0.0
+                } else {
+                    embedding_change(code0, &enc.encode(&depth_after)?)
+                };
                 (change >= lambda, change, version)
             }
             _ => (false, 0.0, 0),
@@ -245,5 +273,95 @@ impl TaskContext {
             },
             labeled: encoder.is_some(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use actaim_encoder::EncoderDescription;
+    use rand::SeedableRng;
+
+    /// Reusing D0 and E(D0) for interactions that move nothing gives the
+    /// shard exactly what rendering and encoding them would: the same depth
+    /// bit for bit and the same change, on a mix of moved and unmoved ones.
+    #[test]
+    #[allow(clippy::unwrap_used)]
+    fn an_unmoved_scene_reuses_the_view_before_exactly() {
+        let settings = CampaignSettings::default();
+        let task = actaim_proto::v1::Task {
+            task_id: "storage_furniture_0/s1/v2".into(),
+            object: "storage_furniture_0".into(),
+            category: "storage_furniture".into(),
+            instance: 0,
+            state: 1,
+            view: 2,
+        };
+        let mut ctx = TaskContext::new(&task, &settings).unwrap();
+        let encoder =
+            DepthEncoder::random(EncoderDescription::default_for(128, 128).unwrap(), 3).unwrap();
+        let (points, eye) = ctx.points_and_eye();
+        let points: Vec<Vec3> = points.chunks_exact(3).map(Vec3::from_slice).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let actions: Vec<(u64, [f32; 10], u32)> = (0..40)
+            .map(|i| {
+                let a = actaim_sim::random_policy::random_action(
+                    &points,
+                    Vec3::from_slice(&eye),
+                    &mut rng,
+                )
+                .unwrap();
+                (i, a.to_vector(), 0)
+            })
+            .collect();
+        let done = ctx
+            .execute_batch(&actions, 1, Some((1, &encoder)), &settings)
+            .unwrap();
+        let code0 = encoder.encode(&ctx.observation.depth).unwrap();
+        let (mut reused, mut rendered) = (0, 0);
+        for ((_, values, _), e) in actions.iter().zip(&done) {
+            let sim = &settings.worker.sim;
+            let mut scene = Scene::new(&ctx.model, ctx.state, sim).unwrap();
+            let expected = match execute(&mut scene, &Action::from_vector(values)) {
+                Ok(_) => {
+                    render_view(
+                        &scene,
+                        &ctx.framing,
+                        ctx.view,
+                        &settings.worker.observe,
+                        false,
+                    )
+                    .unwrap()
+                    .1
+                }
+                Err(_) => ctx.observation.depth.clone(),
+            };
+            let change = embedding_change(&code0, &encoder.encode(&expected).unwrap());
+            let i = &e.interaction;
+            assert_eq!(i.depth_after.depth_m.len(), expected.depth_m.len());
+            let same_bits = i
+                .depth_after
+                .depth_m
+                .iter()
+                .zip(&expected.depth_m)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same_bits, "action {}: depth differs", i.action_index);
+            assert_eq!(i.depth_after.label, expected.label);
+            assert_eq!(
+                i.embedding_change.to_bits(),
+                change.to_bits(),
+                "action {}",
+                i.action_index
+            );
+            if change == 0.0 {
+                reused += 1;
+            } else {
+                rendered += 1;
+            }
+        }
+        assert!(
+            reused > 0 && rendered > 0,
+            "{reused} reused, {rendered} rendered"
+        );
     }
 }

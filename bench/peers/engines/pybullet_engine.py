@@ -20,7 +20,9 @@ BASE_FORCE = 1.0e4
 
 
 def version():
-    return f"pybullet {p.getAPIVersion()} (pip 3.2.7)"
+    from importlib.metadata import version as installed
+
+    return f"pybullet {installed('pybullet')} (API {p.getAPIVersion()})"
 
 
 def joint_names(client, body):
@@ -38,6 +40,9 @@ class Engine:
         c = self.client = p.connect(p.DIRECT)
         p.setTimeStep(ep["dt_s"], physicsClientId=c)
         p.setGravity(0, 0, -9.81 if ep["gravity"] else 0, physicsClientId=c)
+        # Without it the broadphase's pair order follows the history of
+        # overlaps, and an outcome what ran before it.
+        p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
         pose = obj["world_from_urdf"]
         flags = p.URDF_USE_INERTIA_FROM_FILE
         self.body = p.loadURDF(
@@ -74,9 +79,14 @@ class Engine:
         self.palm_target = list(HIDDEN_PALM)
         self.rpy = [0.0, 0.0, 0.0]
         self.finger_target = ep["finger_stroke_m"]
+        # resetJointState keeps Bullet's contact caches (and warm starts)
+        # from the episode before, so that an outcome would depend on what
+        # ran earlier; a saved state restores those too.
+        self.fresh = p.saveState(physicsClientId=c)
 
     def reset(self, positions, palm_xyz, roll_pitch_yaw):
         c = self.client
+        p.restoreState(stateId=self.fresh, physicsClientId=c)
         for j, q in zip(self.dofs, positions):
             p.resetJointState(self.body, j, q, 0.0, physicsClientId=c)
         self.palm_target = list(palm_xyz) if palm_xyz is not None else list(HIDDEN_PALM)
