@@ -48,6 +48,7 @@ struct PeersReport {
     objects: Vec<String>,
     random_per_object: usize,
     seconds_per_timing: f64,
+    /// Ours: the median of the runs timed before each peer.
     ours: OursTimes,
     ours_threads: String,
     peers: Vec<PeerReport>,
@@ -67,8 +68,43 @@ struct PeerReport {
     depth_match: Option<DepthMatch>,
     /// Ours / peer, scripted episodes per second, per object.
     episode_ratio: Vec<f64>,
+    /// Ours / peer, random actions per second.
+    random_ratio: f64,
     /// Ours / peer, depth images per second, per side (None: no image).
     depth_ratio: Vec<Option<f64>>,
+    /// Ours, timed right before this peer: what the ratios divide.
+    ours_adjacent: OursTimes,
+}
+
+/// A peer's rate over all its random cases.
+fn random_rate(run: &PeerRun) -> f64 {
+    let cases: f64 = run.objects.iter().map(|o| o.random.len() as f64).sum();
+    let seconds: f64 = run
+        .objects
+        .iter()
+        .map(|o| o.random.len() as f64 / o.random_per_s)
+        .sum();
+    cases / seconds
+}
+
+/// The median of every figure over the runs (the table's row for ours).
+fn median_times(runs: &[OursTimes]) -> OursTimes {
+    let med = |f: &dyn Fn(&OursTimes) -> f64| {
+        let mut v: Vec<f64> = runs.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let each = |f: &dyn Fn(&OursTimes) -> &Vec<f64>| {
+        let n = runs.first().map_or(0, |r| f(r).len());
+        (0..n).map(|i| med(&|r| f(r)[i])).collect::<Vec<_>>()
+    };
+    OursTimes {
+        episodes_per_s: each(&|r| &r.episodes_per_s),
+        resets_per_s: each(&|r| &r.resets_per_s),
+        steps_per_s: each(&|r| &r.steps_per_s),
+        random_per_s: med(&|r| r.random_per_s),
+        depth_images_per_s: each(&|r| &r.depth_images_per_s),
+    }
 }
 
 pub fn run(args: PeersArgs) -> anyhow::Result<()> {
@@ -84,11 +120,15 @@ pub fn run(args: PeersArgs) -> anyhow::Result<()> {
     let dir = args.dir.clone().unwrap_or_else(|| tmp.path().to_path_buf());
     tracing::info!(dir = %dir.display(), random, "exporting the work and running it here");
     let work = export_work(&dir, random, SEED)?;
-    let ours = time_ours(&work, Duration::from_secs_f64(seconds))?;
     let python = peers_python()?;
     let mut peers = Vec::new();
     let mut pictures = Vec::new();
+    let mut ours_runs = Vec::new();
     for engine in ENGINES {
+        // Ours is timed again right before each peer, and each ratio is
+        // taken against that adjacent run: this VM's speed drifts by tens
+        // of percent over minutes.
+        let ours = time_ours(&work, Duration::from_secs_f64(seconds))?;
         tracing::info!(engine, "running");
         let run = run_peer(&python, &dir, engine, seconds, "")?;
         let (agreement, agreement_replayed) = if run.error.is_none() {
@@ -125,15 +165,20 @@ pub fn run(args: PeersArgs) -> anyhow::Result<()> {
             .zip(&run.depth)
             .map(|(o, p)| p.images_per_s.map(|r| o / r))
             .collect();
+        let random_ratio = ours.random_per_s / random_rate(&run);
         peers.push(PeerReport {
             run,
             agreement,
             agreement_replayed,
             depth_match,
             episode_ratio,
+            random_ratio,
             depth_ratio,
+            ours_adjacent: ours.clone(),
         });
+        ours_runs.push(ours);
     }
+    let ours = median_times(&ours_runs);
     let report = PeersReport {
         objects: work.objects.iter().map(|o| o.name.clone()).collect(),
         random_per_object: random,
@@ -352,7 +397,7 @@ fn print_tables(r: &PeersReport, work: &PeerWork) {
     ]);
     t.set_header(header);
     let mut ours = vec![
-        "ours (rapier3d + parry3d)".to_string(),
+        "ours (rapier3d + parry3d), median of the runs".to_string(),
         env!("CARGO_PKG_VERSION").into(),
     ];
     ours.extend(r.ours.episodes_per_s.iter().map(|&v| fmt(v)));
@@ -369,21 +414,10 @@ fn print_tables(r: &PeersReport, work: &PeerWork) {
         for (o, ratio) in p.run.objects.iter().zip(&p.episode_ratio) {
             row.push(format!("{} (ours x{ratio:.1})", fmt(o.episodes_per_s)));
         }
-        let random: f64 = p
-            .run
-            .objects
-            .iter()
-            .map(|o| o.random.len() as f64)
-            .sum::<f64>()
-            / p.run
-                .objects
-                .iter()
-                .map(|o| o.random.len() as f64 / o.random_per_s)
-                .sum::<f64>();
         row.push(format!(
             "{} (ours x{:.1})",
-            fmt(random),
-            r.ours.random_per_s / random
+            fmt(random_rate(&p.run)),
+            p.random_ratio
         ));
         for (d, ratio) in p.run.depth.iter().zip(&p.depth_ratio) {
             row.push(match (d.images_per_s, ratio) {
@@ -477,7 +511,7 @@ fn print_tables(r: &PeersReport, work: &PeerWork) {
         .filter(|o| succeeded(&o.scripted_ours))
         .count();
     println!(
-        "{} random actions per object (seed {}), {} s per timing, one core each; ours moved {ours_moved} of 3 scripted objects",
+        "{} random actions per object (seed {}), {} s per timing, one core each; each ratio is against ours timed right before that peer; ours moved {ours_moved} of 3 scripted objects",
         r.random_per_object, work.seed, r.seconds_per_timing
     );
     for p in &r.peers {
