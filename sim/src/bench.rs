@@ -109,7 +109,7 @@ pub struct SimBenchReport {
 }
 
 /// Calls `f` until `budget` is spent (at least 3 times); returns calls/s.
-fn rate(budget: Duration, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+pub(crate) fn rate(budget: Duration, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
     f()?; // warm-up
     let start = Instant::now();
     let mut n = 0u64;

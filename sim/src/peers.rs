@@ -24,6 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, rotation_from_approach};
+use crate::bench::rate;
 use crate::config::SimConfig;
 use crate::episode::execute;
 use crate::error::{Error, Result};
@@ -447,18 +448,6 @@ pub fn export_work(dir: &Path, random_per_object: usize, seed: u64) -> Result<Pe
         .map_err(|e| Error::InvalidConfig(format!("work.json: {e}")))?;
     std::fs::write(&work_path, text).map_err(|e| io(&work_path, e))?;
     Ok(work)
-}
-
-/// Calls `f` until `budget` is spent (at least 3 times); returns calls/s.
-fn rate(budget: Duration, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
-    f()?;
-    let start = Instant::now();
-    let mut n = 0u64;
-    while n < 3 || start.elapsed() < budget {
-        f()?;
-        n += 1;
-    }
-    Ok(n as f64 / start.elapsed().as_secs_f64())
 }
 
 /// Times the work here on one thread: each object's scripted episode

@@ -13,6 +13,15 @@ import importlib
 
 NAMES = ("pybullet", "mujoco", "sapien")
 
+# The gripper URDF's joints (actaim_sim::gripper::gripper_urdf): the palm's
+# six base joints, then the fingers.
+BASE_JOINTS = ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")
+FINGERS = ("finger_left", "finger_right")
+# Stiff position servos (kp, kd per base joint) stand in for our kinematic
+# palm in the engines whose drives take gains in SI units.
+BASE_KP = (2.0e4, 2.0e4, 2.0e4, 2.0e3, 2.0e3, 2.0e3)
+BASE_KV = (4.0e2, 4.0e2, 4.0e2, 4.0e1, 4.0e1, 4.0e1)
+
 # Where the gripper waits when it must be out of the picture: above every
 # camera's view (the views look down at the object from the front).
 HIDDEN_PALM = (0.0, 0.0, 6.5)

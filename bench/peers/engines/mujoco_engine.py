@@ -10,18 +10,22 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import HIDDEN_PALM, dof_order, inf_beyond, to_fractions  # noqa: E402
+from . import (  # noqa: E402
+    BASE_JOINTS,
+    BASE_KP,
+    BASE_KV,
+    FINGERS,
+    HIDDEN_PALM,
+    dof_order,
+    inf_beyond,
+    to_fractions,
+)
 
 THREADS = (
     "mj_step runs on the calling thread (no thread pool is made); OSMesa's "
     "llvmpipe with LP_NUM_THREADS=1; the process is pinned to one CPU"
 )
 
-BASE_JOINTS = ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")
-FINGERS = ("finger_left", "finger_right")
-# Stiff position servos stand in for our kinematic palm.
-BASE_KP = (2.0e4, 2.0e4, 2.0e4, 2.0e3, 2.0e3, 2.0e3)
-BASE_KV = (4.0e2, 4.0e2, 4.0e2, 4.0e1, 4.0e1, 4.0e1)
 # Contact filter as in ours: the gripper touches the object, nothing
 # touches itself.
 GRIPPER_BITS = (2, 1)

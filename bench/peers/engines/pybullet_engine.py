@@ -5,15 +5,13 @@ import os
 import numpy as np
 import pybullet as p
 
-from . import HIDDEN_PALM, dof_order, inf_beyond, to_fractions
+from . import BASE_JOINTS, FINGERS, HIDDEN_PALM, dof_order, inf_beyond, to_fractions
 
 THREADS = (
     "DIRECT mode: Bullet steps on the calling thread and TinyRenderer "
     "rasterises on it; the process is pinned to one CPU"
 )
 
-BASE_JOINTS = ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")
-FINGERS = ("finger_left", "finger_right")
 # The base joints stand in for our kinematic palm: a stiff position motor
 # with a force far above anything the object can push back with.
 BASE_FORCE = 1.0e4

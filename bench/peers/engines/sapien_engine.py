@@ -8,18 +8,13 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import sapien
 
-from . import HIDDEN_PALM, dof_order, to_fractions
+from . import BASE_JOINTS, BASE_KP, BASE_KV, FINGERS, HIDDEN_PALM, dof_order, to_fractions
 
 THREADS = (
     "PhysxCpuSystem steps on the calling thread; the process is pinned to "
     "one CPU"
 )
 
-BASE_JOINTS = ("base_x", "base_y", "base_z", "base_roll", "base_pitch", "base_yaw")
-FINGERS = ("finger_left", "finger_right")
-# Stiff drives stand in for our kinematic palm.
-BASE_STIFFNESS = (2.0e4, 2.0e4, 2.0e4, 2.0e3, 2.0e3, 2.0e3)
-BASE_DAMPING = (4.0e2, 4.0e2, 4.0e2, 4.0e1, 4.0e1, 4.0e1)
 BASE_FORCE = 1.0e4
 # PhysX's filter, as in ours: the gripper touches the object, nothing
 # touches itself ((a0 & b1) or (b0 & a1)).
@@ -98,7 +93,7 @@ class Engine:
         gnames = [j.name for j in self.gripper.active_joints]
         self.base = [gnames.index(n) for n in BASE_JOINTS]
         self.fingers = [gnames.index(n) for n in FINGERS]
-        for n, k, c in zip(BASE_JOINTS, BASE_STIFFNESS, BASE_DAMPING):
+        for n, k, c in zip(BASE_JOINTS, BASE_KP, BASE_KV):
             gjoints[n].set_drive_property(k, c, BASE_FORCE, "force")
         fk, fc = ep["finger_gains"]
         for n in FINGERS:
