@@ -789,9 +789,8 @@ pub fn depth_match(
 
 /// Our 128x128 depth of the first object, closed, gripper out of the
 /// picture: what every peer's depth benchmark renders.
-pub fn closed_depth(work: &PeerWork) -> Result<actaim_camera::DepthImage> {
+pub fn closed_depth() -> Result<actaim_camera::DepthImage> {
     let script = &SCRIPTS[0];
-    let _ = work;
     let config = SimConfig::default();
     let observe_config = ObserveConfig::default();
     let model = ObjectModel::from_spec(&object(script.category, script.instance)?, &config)?;

@@ -145,7 +145,7 @@ pub fn run(args: PeersArgs) -> anyhow::Result<()> {
         let closed = dir.join(format!("{engine}-closed.f32"));
         let depth_match = match closed.is_file() {
             true => {
-                let ours = closed_depth(&work)?;
+                let ours = closed_depth()?;
                 Some(depth_match(
                     &ours,
                     &read_depth(&closed, ours.width, ours.height)?,
@@ -260,7 +260,7 @@ fn run_peer(
     // goes to a log beside the output.
     let log = out.with_extension("log");
     cmd.stdout(std::fs::File::create(&log)?)
-        .stderr(std::fs::File::create(&log.with_extension("stderr.log"))?);
+        .stderr(std::fs::File::create(log.with_extension("stderr.log"))?);
     let status = cmd
         .status()
         .with_context(|| format!("starting {}", script.display()))?;
