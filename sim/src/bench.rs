@@ -108,6 +108,14 @@ pub struct SimBenchReport {
     pub scene_shapes: usize,
 }
 
+/// A rayon pool of one thread: what makes every figure here per core.
+pub(crate) fn one_thread_pool() -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| Error::InvalidConfig(format!("thread pool: {e}")))
+}
+
 /// Calls `f` until `budget` is spent (at least 3 times); returns calls/s.
 pub(crate) fn rate(budget: Duration, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
     f()?; // warm-up
@@ -122,10 +130,7 @@ pub(crate) fn rate(budget: Duration, mut f: impl FnMut() -> Result<()>) -> Resul
 
 /// Runs every workload on one thread for about `budget` each.
 pub fn run_sim_bench(budget: Duration) -> Result<SimBenchReport> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| Error::InvalidConfig(format!("thread pool: {e}")))?;
+    let pool = one_thread_pool()?;
     pool.install(|| {
         let w = CabinetWorkload::new()?;
         let episode_succeeds = w.episode()?;
@@ -190,10 +195,7 @@ pub fn run_urdf_bench(
     front: Option<actaim_objects::Front>,
     repeats: usize,
 ) -> Result<UrdfBench> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| Error::InvalidConfig(format!("thread pool: {e}")))?;
+    let pool = one_thread_pool()?;
     pool.install(|| {
         let config = SimConfig::default();
         let urdf = actaim_objects::urdf_import::load_urdf_facing(path, front)?;

@@ -24,7 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::action::{Action, rotation_from_approach};
-use crate::bench::rate;
+use crate::bench::{one_thread_pool, rate};
 use crate::config::SimConfig;
 use crate::episode::execute;
 use crate::error::{Error, Result};
@@ -454,10 +454,7 @@ pub fn export_work(dir: &Path, random_per_object: usize, seed: u64) -> Result<Pe
 /// (about `budget` each), every random action once, and the depth images
 /// of the first object's cameras.
 pub fn time_ours(work: &PeerWork, budget: Duration) -> Result<OursTimes> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| Error::InvalidConfig(format!("thread pool: {e}")))?;
+    let pool = one_thread_pool()?;
     pool.install(|| {
         let config = SimConfig::default();
         let mut models = Vec::new();
