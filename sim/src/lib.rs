@@ -23,7 +23,6 @@
 
 pub mod action;
 pub mod bench;
-mod branches;
 pub mod config;
 pub mod convex_cache;
 pub mod episode;
