@@ -215,4 +215,32 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
         report.contains(&digest[..12]),
         "the report names the weights"
     );
+
+    // The validation sweep of the inference settings, with prior latents
+    // resampled by their own Q_p (3 candidates per kept latent) beside
+    // the plain prior: both rows scored and recorded.
+    let o = Command::new(BIN)
+        .args(["tune", "--run"])
+        .arg(&out)
+        .args(["--per-category", "1", "--top-fractions", "0.2"])
+        .args(["--latent-scales", "0.75", "--latent-candidates", "1,3"])
+        .args(["--proposals", "4", "--goal-proposals", "2"])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sweep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("tune/validation.json")).unwrap())
+            .unwrap();
+    let candidates: Vec<u64> = sweep["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["settings"]["latent_candidates"].as_u64().unwrap())
+        .collect();
+    assert_eq!(candidates, vec![1, 3]);
+    for r in sweep["rows"].as_array().unwrap() {
+        let ssr = r["actaim"]["ssr"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&ssr), "{r}");
+    }
 }

@@ -405,11 +405,8 @@ fn evaluate_one(
         let task = task_data(key, o, &model.encoder.description().input)?;
         let prepared = model.prepare(task);
         let mut rng = rng_for(config.seed, key, name);
-        let z = model.prior_latents(n, settings.latent_scale, &mut rng);
-        proposals.push((
-            name,
-            model.propose(&prepared, &z, settings.top_fraction, &mut rng),
-        ));
+        let (z, proposed) = model.propose_from_prior(&prepared, n, &settings, &mut rng);
+        proposals.push((name, proposed));
         if heat && name == "actaim" && !prepared.is_empty() {
             point_scores = Some(heatmap(key, o, model, &prepared, &z));
         }

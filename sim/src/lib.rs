@@ -23,6 +23,7 @@
 
 pub mod action;
 pub mod bench;
+mod branches;
 pub mod config;
 pub mod convex_cache;
 pub mod episode;

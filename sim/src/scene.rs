@@ -6,6 +6,7 @@ use actaim_objects::state::{STATES_PER_INSTANCE, state_fractions};
 use rapier3d::prelude::*;
 use rapier3d_urdf::UrdfMultibodyOptions;
 
+use crate::branches;
 use crate::config::SimConfig;
 use crate::error::{Error, Result};
 use crate::gripper::Gripper;
@@ -133,20 +134,15 @@ impl Scene {
             .contact_softness
             .natural_frequency = config.contact_natural_frequency_hz;
 
-        let handles = model.robot.clone().insert_using_multibody_joints(
-            &mut world.bodies,
-            &mut world.colliders,
-            &mut world.multibody_joints,
+        let handles = branches::insert(
+            model.robot.clone(),
+            &mut world,
             UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
         );
-        // The multibody's root sits where the model was placed; rapier
+        // Each multibody's root sits where the model was placed; rapier
         // roots it at the identity whatever its body's pose.
-        if model.world_from_urdf != Pose::IDENTITY {
-            place_root(
-                &mut world,
-                handles.links.first().map(|l| l.body),
-                model.world_from_urdf,
-            );
+        for &(root, urdf_pose) in &handles.roots {
+            place_root(&mut world, Some(root), model.world_from_urdf * urdf_pose);
         }
         // Mass properties are otherwise only computed at the first step.
         for link in &handles.links {

@@ -95,6 +95,10 @@ pub struct ProposalArgs {
     /// The standard deviation of ActAIM's prior latents (1: the prior).
     #[arg(long, default_value_t = ProposalSettings::default().latent_scale)]
     pub latent_scale: f32,
+    /// Prior latents drawn per kept one, weighted by the mean Q_p of
+    /// their top-fraction points (1: every drawn latent is kept).
+    #[arg(long, default_value_t = ProposalSettings::default().latent_candidates)]
+    pub latent_candidates: usize,
     /// The top fraction of the Where2Act-style baseline.
     #[arg(long, default_value_t = ProposalSettings::where2act().top_fraction)]
     pub where2act_top_fraction: f64,
@@ -105,6 +109,7 @@ impl ProposalArgs {
         ProposalSettings {
             top_fraction: self.top_fraction,
             latent_scale: self.latent_scale,
+            latent_candidates: self.latent_candidates,
         }
     }
 

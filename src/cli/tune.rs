@@ -46,6 +46,10 @@ pub struct TuneArgs {
     /// Latent scales to try (each with every top fraction).
     #[arg(long, value_delimiter = ',', default_value = "0.5,0.75,1")]
     pub latent_scales: Vec<f32>,
+    /// Prior latents drawn per kept one to try (each with every scale and
+    /// top fraction; 1: every drawn latent is kept).
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub latent_candidates: Vec<usize>,
     /// Proposals per observation (Table I).
     #[arg(long, default_value_t = 100)]
     pub proposals: usize,
@@ -197,56 +201,68 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         random,
         rows: earlier.map(|f| f.rows).unwrap_or_default(),
     };
-    for &latent_scale in &a.latent_scales {
-        for &top_fraction in &a.top_fractions {
-            let settings = ProposalSettings {
-                top_fraction,
-                latent_scale,
-            };
-            settings.check().map_err(anyhow::Error::msg)?;
-            if file.rows.iter().any(|r| r.settings == settings) {
-                println!(
-                    "top fraction {top_fraction}, latent scale {latent_scale}: scored already"
-                );
-                continue;
-            }
-            let config = EvalConfig {
-                proposal: settings,
-                // Where2Act is tuned alike: the row's top fraction.
-                where2act_proposal: ProposalSettings {
-                    top_fraction,
-                    ..ProposalSettings::where2act()
-                },
-                ..base.clone()
-            };
-            let results = evaluate_on(&models, &config, &file.observations)?;
-            let actaim = average(&results.table1, "actaim").unwrap_or_default();
-            let row = TuneRow {
-                settings,
-                actaim,
-                ratio: actaim.ssr / random.ssr.max(1e-9),
-                where2act: average(&results.table1, "where2act"),
-                goal: goal_rates(&results.table2, "actaim", false),
-                goal_strict: goal_rates(&results.table2, "actaim", true),
-                where2act_goal: goal_rates(&results.table2, "where2act", false),
-            };
-            tracing::info!(
-                top_fraction,
-                latent_scale,
-                ssr = actaim.ssr,
-                ratio = row.ratio,
-                "scored"
+    let grid = a.latent_candidates.iter().flat_map(|&k| {
+        a.latent_scales
+            .iter()
+            .flat_map(move |&s| a.top_fractions.iter().map(move |&f| (k, s, f)))
+    });
+    for (latent_candidates, latent_scale, top_fraction) in grid {
+        let settings = ProposalSettings {
+            top_fraction,
+            latent_scale,
+            latent_candidates,
+        };
+        settings.check().map_err(anyhow::Error::msg)?;
+        if file.rows.iter().any(|r| r.settings == settings) {
+            println!(
+                "top fraction {top_fraction}, latent scale {latent_scale}, \
+                     {latent_candidates} latent candidates: scored already"
             );
-            file.rows.push(row);
-            file.rows.sort_by(|x, y| {
-                let key = |r: &TuneRow| (r.settings.latent_scale, r.settings.top_fraction);
-                key(x)
-                    .partial_cmp(&key(y))
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            });
-            // Written after every setting: an interrupted sweep resumes.
-            write_json(&json, &file)?;
+            continue;
         }
+        let config = EvalConfig {
+            proposal: settings,
+            // Where2Act is tuned alike: the row's top fraction.
+            where2act_proposal: ProposalSettings {
+                top_fraction,
+                ..ProposalSettings::where2act()
+            },
+            ..base.clone()
+        };
+        let results = evaluate_on(&models, &config, &file.observations)?;
+        let actaim = average(&results.table1, "actaim").unwrap_or_default();
+        let row = TuneRow {
+            settings,
+            actaim,
+            ratio: actaim.ssr / random.ssr.max(1e-9),
+            where2act: average(&results.table1, "where2act"),
+            goal: goal_rates(&results.table2, "actaim", false),
+            goal_strict: goal_rates(&results.table2, "actaim", true),
+            where2act_goal: goal_rates(&results.table2, "where2act", false),
+        };
+        tracing::info!(
+            top_fraction,
+            latent_scale,
+            latent_candidates,
+            ssr = actaim.ssr,
+            ratio = row.ratio,
+            "scored"
+        );
+        file.rows.push(row);
+        file.rows.sort_by(|x, y| {
+            let key = |r: &TuneRow| {
+                (
+                    r.settings.latent_candidates as f64,
+                    r.settings.latent_scale,
+                    r.settings.top_fraction,
+                )
+            };
+            key(x)
+                .partial_cmp(&key(y))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        // Written after every setting: an interrupted sweep resumes.
+        write_json(&json, &file)?;
     }
     let table = markdown(&file);
     std::fs::write(dir.join("validation.md"), &table)
@@ -265,9 +281,9 @@ fn markdown(file: &TuneFile) -> String {
          Percent; the goal columns are ActAIM's goal model (mode match, then strict) and \
          Where2Act's push / pull (mode match); Where2Act draws with the row's top fraction \
          (the latent scale is ActAIM's only).\n\n\
-         | top fraction | latent scale | ssr | eta | H | ssr / random | where2act ssr | \
-         goal dec | goal inc | strict dec | strict inc | w2a push | w2a pull |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         | top fraction | latent scale | latent candidates | ssr | eta | H | ssr / random | \
+         where2act ssr | goal dec | goal inc | strict dec | strict inc | w2a push | w2a pull |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         file.observations.len(),
         views.join(", "),
         100.0 * file.random.ssr,
@@ -279,9 +295,10 @@ fn markdown(file: &TuneFile) -> String {
             m.get(k).map_or("-".to_string(), |v| format!("{v:.1}"))
         };
         s.push_str(&format!(
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.settings.top_fraction,
             r.settings.latent_scale,
+            r.settings.latent_candidates,
             100.0 * r.actaim.ssr,
             100.0 * r.actaim.eta,
             100.0 * r.actaim.entropy,

@@ -28,6 +28,20 @@ pub struct ProposalSettings {
     /// N(0, I); below 1 draws modes nearer its centre, as a CVAE's
     /// "temperature").
     pub latent_scale: f32,
+    /// Prior latents drawn per proposal, of which one is kept (1: every
+    /// drawn latent is used). With k > 1, `n * k` latents are drawn and
+    /// `n` kept without replacement, each with a weight equal to the mean
+    /// Q_p of its top-fraction points: the model's own estimate that a
+    /// proposal under that mode succeeds. The kept latents then follow
+    /// p(z | o, success), proportional to p(z) P(success | z, o) (sampling
+    /// importance resampling), the paper's mode selector P(z | o) that
+    /// leaves out the modes infeasible in this state.
+    #[serde(default = "one")]
+    pub latent_candidates: usize,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// ActAIM's settings: the best validation ssr of `actaim tune` (README,
@@ -39,6 +53,7 @@ impl Default for ProposalSettings {
         Self {
             top_fraction: 0.2,
             latent_scale: 0.75,
+            latent_candidates: 1,
         }
     }
 }
@@ -51,6 +66,7 @@ impl ProposalSettings {
         Self {
             top_fraction: 0.01,
             latent_scale: 1.0,
+            latent_candidates: 1,
         }
     }
 
@@ -74,6 +90,12 @@ impl ProposalSettings {
                 self.latent_scale
             ));
         }
+        if !(1..=64).contains(&self.latent_candidates) {
+            return Err(format!(
+                "latent candidates must be 1 to 64, got {}",
+                self.latent_candidates
+            ));
+        }
         Ok(())
     }
 }
@@ -84,6 +106,12 @@ impl ProposalSettings {
 /// proposals took 46 s at 65,536 rows and 42 s at 2,048; 8,192 took 38-41 s
 /// in runs with twice the goal proposals (a rough comparison).
 const CHUNK_ROWS: i64 = 8_192;
+
+/// Points a candidate latent is weighed on (evenly spaced over the
+/// visible ones): the mean of the best 20 % of 256 points estimates that
+/// of all of them closely enough to tell feasible modes from infeasible
+/// ones, at a quarter or less of the cost of scoring every point.
+const CANDIDATE_POINTS: usize = 256;
 
 /// One observation's tensors and per-point features, computed once.
 pub struct Prepared {
@@ -183,8 +211,14 @@ impl LoadedModel {
     }
 
     fn score_points(&self, prepared: &Prepared, z: &Tensor) -> Tensor {
+        self.score_features(&prepared.features, z)
+    }
+
+    /// Q_p in (0, 1) of the points with features `features` (`[P, F]`)
+    /// under each latent: `[n, P]`, in chunks of about `CHUNK_ROWS` pairs.
+    fn score_features(&self, features: &Tensor, z: &Tensor) -> Tensor {
         let n = z.size()[0];
-        let p = prepared.len() as i64;
+        let p = features.size()[0];
         let per_chunk = (CHUNK_ROWS / p).max(1);
         tch::no_grad(|| {
             let mut rows = Vec::new();
@@ -192,11 +226,7 @@ impl LoadedModel {
             while start < n {
                 let m = per_chunk.min(n - start);
                 let zs = z.narrow(0, start, m);
-                rows.push(
-                    self.model
-                        .q_point_logits_grid(&prepared.features, &zs)
-                        .sigmoid(),
-                );
+                rows.push(self.model.q_point_logits_grid(features, &zs).sigmoid());
                 start += m;
             }
             Tensor::cat(&rows, 0)
@@ -243,6 +273,52 @@ impl LoadedModel {
             })
             .collect()
     }
+
+    /// `n` proposals under modes from the prior, `settings.latent_candidates`
+    /// drawn per kept mode (see [`ProposalSettings::latent_candidates`]):
+    /// the kept latents `[n, LATENT_DIM]` and one proposal per latent. With
+    /// one candidate it draws exactly what `prior_latents` then `propose`
+    /// draw.
+    pub fn propose_from_prior<R: Rng + ?Sized>(
+        &self,
+        prepared: &Prepared,
+        n: usize,
+        settings: &ProposalSettings,
+        rng: &mut R,
+    ) -> (Tensor, Vec<[f32; 10]>) {
+        let k = settings.latent_candidates.max(1);
+        let drawn = self.prior_latents(n * k, settings.latent_scale, rng);
+        if k == 1 || prepared.is_empty() {
+            let z = drawn.narrow(0, 0, n as i64);
+            let proposals = self.propose(prepared, &z, settings.top_fraction, rng);
+            return (z, proposals);
+        }
+        // Each candidate is weighed on an evenly spaced subset of the
+        // points: scoring every point under every candidate would cost k
+        // times the proposals' scoring, the evaluation's largest part.
+        let device = self.device();
+        let step = prepared.len().div_ceil(CANDIDATE_POINTS);
+        let subset: Vec<i64> = (0..prepared.len())
+            .step_by(step)
+            .map(|i| i as i64)
+            .collect();
+        let features = prepared
+            .features
+            .index_select(0, &Tensor::from_slice(&subset).to_device(device));
+        let scores = self
+            .score_features(&features, &drawn)
+            .to_device(Device::Cpu);
+        let scores: Vec<Vec<f32>> = Vec::<Vec<f32>>::try_from(scores).unwrap_or_default();
+        let weights: Vec<f64> = scores
+            .iter()
+            .map(|row| top_share_mean(row, settings.top_fraction))
+            .collect();
+        let kept = weighted_without_replacement(&weights, n, rng);
+        let idx: Vec<i64> = kept.iter().map(|&i| i as i64).collect();
+        let z = drawn.index_select(0, &Tensor::from_slice(&idx).to_device(device));
+        let proposals = self.propose(prepared, &z, settings.top_fraction, rng);
+        (z, proposals)
+    }
 }
 
 /// The first row index of each distinct row of `z` (bit-equal rows are
@@ -267,17 +343,7 @@ fn distinct_rows(z: &Tensor) -> (Vec<i64>, Vec<i64>) {
 /// A point index drawn among the best `top_fraction` of `scores`,
 /// weighted by score.
 fn draw_top_point<R: Rng + ?Sized>(scores: &[f32], top_fraction: f64, rng: &mut R) -> usize {
-    let mut order: Vec<usize> = (0..scores.len()).collect();
-    let best_first = |a: &usize, b: &usize| scores[*b].total_cmp(&scores[*a]).then(a.cmp(b));
-    let k = ((scores.len() as f64 * top_fraction).ceil() as usize).clamp(1, scores.len().max(1));
-    let k = k.min(order.len());
-    // The best k in order (a total order: ties by index), without sorting
-    // the rest.
-    if k < order.len() {
-        order.select_nth_unstable_by(k, best_first);
-    }
-    order.truncate(k);
-    order.sort_by(best_first);
+    let order = top_share(scores, top_fraction);
     let top = &order[..];
     let total: f64 = top.iter().map(|&i| f64::from(scores[i].max(1e-6))).sum();
     let mut r = rng.random::<f64>() * total;
@@ -288,6 +354,56 @@ fn draw_top_point<R: Rng + ?Sized>(scores: &[f32], top_fraction: f64, rng: &mut 
         }
     }
     top.last().copied().unwrap_or(0)
+}
+
+/// The best `top_fraction` of `scores`, best first (a total order: ties by
+/// index).
+fn top_share(scores: &[f32], top_fraction: f64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..scores.len()).collect();
+    let best_first = |a: &usize, b: &usize| scores[*b].total_cmp(&scores[*a]).then(a.cmp(b));
+    let k = ((scores.len() as f64 * top_fraction).ceil() as usize).clamp(1, scores.len().max(1));
+    let k = k.min(order.len());
+    // The best k in order, without sorting the rest.
+    if k < order.len() {
+        order.select_nth_unstable_by(k, best_first);
+    }
+    order.truncate(k);
+    order.sort_by(best_first);
+    order
+}
+
+/// The mean of the best `top_fraction` of `scores` (0 when empty).
+fn top_share_mean(scores: &[f32], top_fraction: f64) -> f64 {
+    let top = top_share(scores, top_fraction);
+    if top.is_empty() {
+        return 0.0;
+    }
+    top.iter().map(|&i| f64::from(scores[i])).sum::<f64>() / top.len() as f64
+}
+
+/// `n` distinct indices of `weights` drawn without replacement, each with
+/// probability proportional to its weight among those left (Efraimidis and
+/// Spirakis: the `n` largest keys `ln(u) / w`), in increasing order. A
+/// weight at or below zero (or not finite) counts as a tiny one, so that
+/// every index can still be drawn.
+fn weighted_without_replacement<R: Rng + ?Sized>(
+    weights: &[f64],
+    n: usize,
+    rng: &mut R,
+) -> Vec<usize> {
+    let mut keyed: Vec<(f64, usize)> = weights
+        .iter()
+        .enumerate()
+        .map(|(i, &w)| {
+            let w = if w.is_finite() && w > 1e-9 { w } else { 1e-9 };
+            let u: f64 = rng.random::<f64>().max(1e-300);
+            (u.ln() / w, i)
+        })
+        .collect();
+    keyed.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut kept: Vec<usize> = keyed.iter().take(n).map(|&(_, i)| i).collect();
+    kept.sort_unstable();
+    kept
 }
 
 /// One draw of N(0, 1) (Box-Muller).
@@ -327,6 +443,46 @@ mod tests {
             ..ProposalSettings::default()
         };
         assert!(nan.check().unwrap_err().contains("latent scale"));
+    }
+
+    #[test]
+    fn kept_latents_are_distinct_and_follow_their_weights() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        // Four candidates: weights 0 (an infeasible mode), 0.1, 0.3, 0.6.
+        let weights = [0.0, 0.1, 0.3, 0.6];
+        let mut counts = [0usize; 4];
+        for _ in 0..4_000 {
+            let kept = weighted_without_replacement(&weights, 1, &mut rng);
+            assert_eq!(kept.len(), 1);
+            counts[kept[0]] += 1;
+        }
+        assert!(counts[0] < 10, "{counts:?}");
+        // Drawn about in proportion: 10 / 30 / 60 %.
+        for (c, want) in counts[1..].iter().zip([0.1, 0.3, 0.6]) {
+            let got = *c as f64 / 4_000.0;
+            assert!((got - want).abs() < 0.03, "{counts:?}");
+        }
+        // Several kept: distinct, in increasing order, all when n >= len.
+        let kept = weighted_without_replacement(&[0.5; 8], 3, &mut rng);
+        assert_eq!(kept.len(), 3);
+        assert!(kept.windows(2).all(|w| w[0] < w[1]), "{kept:?}");
+        assert_eq!(
+            weighted_without_replacement(&[0.0, 0.2, f64::NAN], 5, &mut rng),
+            vec![0, 1, 2]
+        );
+    }
+
+    #[test]
+    fn a_modes_weight_is_the_mean_of_its_top_share() {
+        let scores: Vec<f32> = (0..10).map(|i| i as f32 / 10.0).collect();
+        // The best 20 %: 0.9 and 0.8.
+        assert!((top_share_mean(&scores, 0.2) - 0.85).abs() < 1e-6);
+        assert_eq!(top_share_mean(&[], 0.2), 0.0);
+        let bad = ProposalSettings {
+            latent_candidates: 0,
+            ..ProposalSettings::default()
+        };
+        assert!(bad.check().unwrap_err().contains("latent candidates"));
     }
 
     #[test]
