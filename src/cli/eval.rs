@@ -287,7 +287,24 @@ pub fn machine() -> String {
                 .map(|m| m.trim().to_string())
         })
         .unwrap_or_else(|| std::env::consts::ARCH.to_string());
-    format!("{cores} cores, {model}")
+    format!("{cores} cores, {model}{}", vector_width())
+}
+
+/// The widest x86 vector extension the CPU has: libtorch's MKL and oneDNN
+/// pick their kernels by it, and one seed trains other weights on an
+/// AVX-512 CPU than on an AVX2 one (README, Results), so the report says
+/// which it ran on.
+fn vector_width() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return ", AVX-512";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return ", AVX2";
+        }
+    }
+    ""
 }
 
 /// Writes the run folder's report from its outcomes; returns report.md.
