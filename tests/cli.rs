@@ -351,6 +351,16 @@ fn the_main_job_refuses_a_campaign_without_bootstrap_and_bad_eval_settings() {
     // No trained model to tune.
     let e = fails(&["tune", "--run", out.to_str().unwrap()]);
     assert!(e.contains("train it first"), "{e}");
+    let e = fails(&[
+        "tune",
+        "--run",
+        out.to_str().unwrap(),
+        "--model",
+        "actaim_triplane",
+    ]);
+    assert!(e.contains("no actaim_triplane model"), "{e}");
+    let e = fails(&["tune", "--run", out.to_str().unwrap(), "--model", "goal"]);
+    assert!(e.contains("possible values"), "{e}");
 }
 
 /// `actaim eval --campaign` over a folder campaign evaluates the folder's

@@ -101,7 +101,7 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
         "stages.json",
         "eval/outcomes.json",
         "actaim/actaim.safetensors",
-        "actaim_pn2/actaim_pn2.safetensors",
+        "actaim_triplane/actaim_triplane.safetensors",
         "where2act/where2act.safetensors",
         "goal/goal.safetensors",
         "autoencoder/encoder.safetensors",
@@ -128,7 +128,7 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
         &metrics["table2"],
         &serde_json::to_value(actaim_eval::metrics::table2(&table2)).unwrap(),
     );
-    for method in ["actaim", "random", "where2act", "actaim_pn2"] {
+    for method in ["actaim", "random", "where2act", "actaim_triplane"] {
         for split in ["unseen_states", "unseen_instances", "unseen_categories"] {
             let v = &metrics["table1"][method][split]["avg"];
             for metric in ["ssr", "eta", "entropy"] {

@@ -81,10 +81,10 @@ impl Default for EvalConfig {
 /// The trained models to evaluate; a missing one is left out of the tables.
 #[derive(Default)]
 pub struct Models {
-    /// ActAIM (tri-plane).
+    /// ActAIM (PointNet++ point features).
     pub actaim: Option<LoadedModel>,
-    /// ActAIM-PN++.
-    pub actaim_pn2: Option<LoadedModel>,
+    /// ActAIM with the paper's tri-plane features (the ablation).
+    pub actaim_triplane: Option<LoadedModel>,
     /// The Where2Act-style baseline.
     pub where2act: Option<LoadedModel>,
     /// ActAIM fine-tuned for goals (Table II).
@@ -399,7 +399,7 @@ fn evaluate_one(
     let mut point_scores = None;
     for (name, model) in [
         ("actaim", &models.actaim),
-        ("actaim_pn2", &models.actaim_pn2),
+        ("actaim_triplane", &models.actaim_triplane),
     ] {
         let Some(model) = model else { continue };
         let task = task_data(key, o, &model.encoder.description().input)?;

@@ -6,7 +6,7 @@ use actaim_objects::{CategoryName, Split};
 use serde::{Deserialize, Serialize};
 
 /// The methods of Table I, by their metrics.json names.
-pub const TABLE1_METHODS: [&str; 4] = ["actaim", "random", "where2act", "actaim_pn2"];
+pub const TABLE1_METHODS: [&str; 4] = ["actaim", "random", "where2act", "actaim_triplane"];
 /// The methods of Table II.
 pub const TABLE2_METHODS: [&str; 2] = ["actaim", "where2act"];
 /// The three test splits, in the paper's order.

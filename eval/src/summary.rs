@@ -305,7 +305,7 @@ fn summarize_table1(
     let Some(random) = methods.iter().position(|m| m == "random") else {
         return;
     };
-    for method in ["actaim", "actaim_pn2", "where2act"] {
+    for method in ["actaim", "actaim_triplane", "where2act"] {
         let Some(m) = methods.iter().position(|x| x == method) else {
             continue;
         };

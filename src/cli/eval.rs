@@ -30,7 +30,7 @@ impl RunLayout {
     pub fn shards(&self) -> PathBuf {
         self.root.join("shards")
     }
-    /// A training run's folder: `autoencoder`, `actaim`, `actaim_pn2`,
+    /// A training run's folder: `autoencoder`, `actaim`, `actaim_triplane`,
     /// `where2act`, `goal`.
     pub fn model_dir(&self, name: &str) -> PathBuf {
         self.root.join(name)
@@ -49,7 +49,7 @@ impl RunLayout {
 
 #[derive(Args, Debug, Clone)]
 pub struct EvalArgs {
-    /// Run folder: models are read from its actaim/, actaim_pn2/,
+    /// Run folder: models are read from its actaim/, actaim_triplane/,
     /// where2act/ and goal/ folders (those present), outcomes written to
     /// eval/outcomes.json.
     #[arg(long, default_value = "runs/default")]
@@ -160,7 +160,7 @@ pub struct OutcomesFile {
 }
 
 /// The models the evaluation reads, by their run folder's names.
-pub const EVALUATED: [&str; 4] = ["actaim", "actaim_pn2", "where2act", "goal"];
+pub const EVALUATED: [&str; 4] = ["actaim", "actaim_triplane", "where2act", "goal"];
 
 /// The SHA-256 of each evaluated checkpoint present in the run folder:
 /// the outcomes file is valid for exactly these weights.
@@ -180,7 +180,13 @@ pub fn checkpoint_digests(layout: &RunLayout) -> anyhow::Result<BTreeMap<String,
 /// Each trained model of the run folder: its digest and training budget.
 fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<ModelInfo> {
     let mut out = Vec::new();
-    for name in ["autoencoder", "actaim", "actaim_pn2", "where2act", "goal"] {
+    for name in [
+        "autoencoder",
+        "actaim",
+        "actaim_triplane",
+        "where2act",
+        "goal",
+    ] {
         let ck = actaim_trainer::checkpoint::Checkpoint::new(&layout.model_dir(name), name);
         let Some(meta) = std::fs::read_to_string(&ck.meta)
             .ok()
@@ -221,7 +227,7 @@ pub fn eval(a: &EvalArgs) -> anyhow::Result<PathBuf> {
     let layout = RunLayout::new(&a.run);
     let models = Models {
         actaim: load_if_present(&layout.checkpoint("actaim"), a.device)?,
-        actaim_pn2: load_if_present(&layout.checkpoint("actaim_pn2"), a.device)?,
+        actaim_triplane: load_if_present(&layout.checkpoint("actaim_triplane"), a.device)?,
         where2act: load_if_present(&layout.checkpoint("where2act"), a.device)?,
         goal: load_if_present(&layout.checkpoint("goal"), a.device)?,
         without_random: false,
@@ -327,14 +333,20 @@ pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
     let shards = actaim_store::ShardSet::from_store(&source, &a.s3.options())
         .with_context(|| format!("listing the shards of {source}"))?;
     let collection = actaim_eval::collection::collection_stats(&shards, &a.campaign)?;
-    let curves = ["autoencoder", "actaim", "actaim_pn2", "where2act", "goal"]
-        .into_iter()
-        .map(|name| {
-            let file = actaim_trainer::train::curves_file(name);
-            (name.to_string(), layout.model_dir(name).join(file))
-        })
-        .filter(|(_, p)| p.exists())
-        .collect();
+    let curves = [
+        "autoencoder",
+        "actaim",
+        "actaim_triplane",
+        "where2act",
+        "goal",
+    ]
+    .into_iter()
+    .map(|name| {
+        let file = actaim_trainer::train::curves_file(name);
+        (name.to_string(), layout.model_dir(name).join(file))
+    })
+    .filter(|(_, p)| p.exists())
+    .collect();
     let stages: Vec<(String, f64)> = std::fs::read_to_string(layout.stages())
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok())

@@ -190,8 +190,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         .model_dir("autoencoder")
         .join(actaim_trainer::train::ENCODER_FILE);
     for run in [
-        ModelRun::ActAim(Backbone::TriPlane),
         ModelRun::ActAim(Backbone::PointNet),
+        ModelRun::ActAim(Backbone::TriPlane),
         ModelRun::Where2Act,
     ] {
         stages.time(&format!("train {}", run.name()), || {
@@ -278,7 +278,7 @@ fn print_table(metrics: &Path) -> anyhow::Result<()> {
     let mut header = vec!["method (ssr / eta / H, %)".to_string()];
     header.extend(splits.iter().map(|s| s.to_string()));
     t.set_header(header);
-    for method in ["random", "where2act", "actaim_pn2", "actaim"] {
+    for method in ["random", "where2act", "actaim_triplane", "actaim"] {
         let Some(m) = table.get(method) else { continue };
         let mut row = vec![method.to_string()];
         for split in splits {

@@ -106,10 +106,11 @@ pub struct ActaimArgs {
     /// Run folder.
     #[arg(long)]
     out: PathBuf,
-    /// The ActAIM-PN++ ablation: PointNet++ point features (not for
+    /// The tri-plane ablation (the paper's backbone) instead of PointNet++
+    /// point features; writes `actaim_triplane.safetensors` (not for
     /// `where2act`).
     #[arg(long)]
-    pointnet: bool,
+    triplane: bool,
     #[command(flatten)]
     access: AccessArgs,
     #[command(flatten)]
@@ -151,10 +152,10 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
         }
         TrainCommand::Actaim(a) => {
             let options = a.common.options(TrainOptions::actaim());
-            let backbone = if a.pointnet {
-                Backbone::PointNet
-            } else {
+            let backbone = if a.triplane {
                 Backbone::TriPlane
+            } else {
+                Backbone::PointNet
             };
             train_actaim(
                 &a.shards.set(&a.access)?,
@@ -166,9 +167,9 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
             )?
         }
         TrainCommand::Where2act(a) => {
-            if a.pointnet {
+            if a.triplane {
                 anyhow::bail!(
-                    "--pointnet is an ActAIM ablation; the Where2Act baseline uses the tri-plane encoder"
+                    "--triplane is an ActAIM ablation; the Where2Act baseline uses ActAIM's PointNet++ features"
                 );
             }
             let options = a.common.options(TrainOptions::actaim());

@@ -81,7 +81,7 @@ pub fn run(a: &CampaignArgs) -> anyhow::Result<()> {
         &bundle,
         &a.out.join("actaim"),
         &options,
-        Backbone::TriPlane,
+        Backbone::default(),
         a.common.device,
     )?;
     print_summary(&s, &plot_curves(&s)?);

@@ -27,6 +27,11 @@ pub struct TuneArgs {
     /// written to tune/validation.json and tune/validation.md.
     #[arg(long, default_value = "runs/default")]
     pub run: PathBuf,
+    /// Which ActAIM model of the run to score: `actaim` or the tri-plane
+    /// ablation `actaim_triplane` (whose sweep goes to
+    /// tune/actaim_triplane/).
+    #[arg(long, default_value = "actaim", value_parser = ["actaim", "actaim_triplane"])]
+    pub model: String,
     /// The campaign file the run collected: for a campaign over a folder of
     /// URDF objects, the validation observations are that folder's
     /// training objects (default: the library's).
@@ -151,8 +156,14 @@ fn goal_rates(goals: &[GoalOutcomes], method: &str, strict: bool) -> BTreeMap<St
 /// Scores every setting of the grid; prints and writes the table.
 pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
     let layout = RunLayout::new(&a.run);
-    let actaim = load_if_present(&layout.checkpoint("actaim"), DeviceChoice::Cpu)?
-        .with_context(|| format!("no ActAIM model in {}: train it first", a.run.display()))?;
+    let actaim =
+        load_if_present(&layout.checkpoint(&a.model), DeviceChoice::Cpu)?.with_context(|| {
+            format!(
+                "no {} model in {}: train it first",
+                a.model,
+                a.run.display()
+            )
+        })?;
     let goal = load_if_present(&layout.checkpoint("goal"), DeviceChoice::Cpu)?;
     let where2act = load_if_present(&layout.checkpoint("where2act"), DeviceChoice::Cpu)?;
     let objects = super::eval::folder_of(a.campaign.as_deref())?;
@@ -162,7 +173,10 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         "no validation observations for views {:?}",
         a.views
     );
-    let dir = a.run.join("tune");
+    let dir = match a.model.as_str() {
+        "actaim" => a.run.join("tune"),
+        other => a.run.join("tune").join(other),
+    };
     let json = dir.join("validation.json");
     let budget = (a.proposals, a.goal_proposals, a.seed);
     // The rows of an earlier sweep on the same observations and budget.

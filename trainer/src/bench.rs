@@ -83,7 +83,7 @@ fn actaim_rate(dataset: &Dataset) -> Result<f64> {
     let model = ActAim::new(
         &vs.root(),
         ModelConfig {
-            backbone: Backbone::TriPlane,
+            backbone: Backbone::default(),
             code_dim: 128,
             hidden: 64,
         },

@@ -28,11 +28,20 @@ pub const POLICY_WEIGHT: f64 = 5.0;
 pub const CVAE_WEIGHT: f64 = 0.05;
 
 /// Which point features the heads see.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+///
+/// The default is PointNet++: on the validation split (training objects
+/// from views the campaign does not collect) it reached 46.6 / 42.1 % ssr
+/// at seeds 1 and 2 against the tri-plane's 40.6 / 36.6 %, and it trains
+/// 2-4x faster (README, Results). The paper's headline model is the
+/// tri-plane one; here it is the ablation `actaim_triplane`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Backbone {
-    /// ConvONet tri-plane features of the TSDF (ActAIM).
+    /// ConvONet tri-plane features of the TSDF (the paper's ActAIM; our
+    /// ablation).
     TriPlane,
-    /// PointNet++ features of the point cloud (ActAIM-PN++).
+    /// PointNet++ features of the point cloud (the paper's ActAIM-PN++
+    /// ablation; our ActAIM and Where2Act baseline).
+    #[default]
     PointNet,
 }
 

@@ -1,5 +1,6 @@
-//! The ActAIM-PN++ ablation's point features: a PointNet++ set-abstraction
-//! encoder on the task's point cloud instead of the tri-plane TSDF encoder.
+//! ActAIM's point features (the paper's ActAIM-PN++ ablation): a PointNet++
+//! set-abstraction encoder on the task's point cloud instead of the
+//! tri-plane TSDF encoder.
 //! Two SA levels (farthest-point centroids, k-nearest grouping, shared MLP,
 //! max pool), then a query point's feature by inverse-distance interpolation
 //! from its 3 nearest centroids of each level, projected to 96-d like v_p.

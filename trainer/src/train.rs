@@ -532,8 +532,8 @@ impl ModelRun {
     /// The run's name: its checkpoint and curve files are named after it.
     pub fn name(self) -> &'static str {
         match self {
-            ModelRun::ActAim(Backbone::TriPlane) => "actaim",
-            ModelRun::ActAim(Backbone::PointNet) => "actaim_pn2",
+            ModelRun::ActAim(Backbone::PointNet) => "actaim",
+            ModelRun::ActAim(Backbone::TriPlane) => "actaim_triplane",
             ModelRun::Where2Act => "where2act",
         }
     }
@@ -541,7 +541,9 @@ impl ModelRun {
     fn backbone(self) -> Backbone {
         match self {
             ModelRun::ActAim(b) => b,
-            ModelRun::Where2Act => Backbone::TriPlane,
+            // Where2Act's own network is PointNet++, and sharing ActAIM's
+            // backbone keeps the comparison one of method, not features.
+            ModelRun::Where2Act => Backbone::default(),
         }
     }
 

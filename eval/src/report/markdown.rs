@@ -262,7 +262,7 @@ fn table1_section(md: &mut String, t1: &Table1, summary: &Summary) {
     );
     let _ = writeln!(
         md,
-        "Percent. Per category the mean over its observations; `avg` is the mean over the split's categories (each category weighs the same). Best per column in **bold**. Below each table, the paper's numbers for orientation (`-`: not in the paper, or no observation here).\n"
+        "Percent. Per category the mean over its observations; `avg` is the mean over the split's categories (each category weighs the same). Best per column in **bold**. Below each table, the paper's numbers for orientation (`-`: not in the paper, or no observation here). Our `actaim` has PointNet++ point features, which scored higher on the validation split; `actaim_triplane` has the tri-plane features of the paper's `actaim`, whose PointNet++ ablation is its `actaim_pn2`.\n"
     );
     if t1.is_empty() {
         let _ = writeln!(md, "No Table I outcomes were recorded.\n");
@@ -308,7 +308,7 @@ fn table1_section(md: &mut String, t1: &Table1, summary: &Summary) {
             let columns = ordered_columns(&paper_names, true);
             let mut head = vec!["paper".to_string()];
             head.extend(columns.iter().cloned());
-            let rows: Vec<_> = TABLE1_ROWS
+            let rows: Vec<_> = PAPER_TABLE1_ROWS
                 .iter()
                 .map(|m| {
                     let values: Vec<_> = columns
@@ -367,7 +367,7 @@ fn table2_section(md: &mut String, t2: &Table2, summary: &Summary) {
     let _ = writeln!(md, "## Table II: goal-conditional success rate\n");
     let _ = writeln!(
         md,
-        "Percent of proposals that reached the goal (the goal DoF moved the goal's way by at least 10 % of its range); per category the mean over its goals, `avg` the mean over categories. `dec_dof` is the common mode (Where2Act-Push), `inc_dof` the rare one (Where2Act-Pull). Best per task and column in **bold**. The paper's unseen-categories columns are named as in its caption (box, trash_can, safe).\n"
+        "Percent of proposals that reached the goal (the goal DoF moved the goal's way by at least 10 % of its range); per category the mean over its goals, `avg` the mean over categories. `dec_dof` is the common mode (Where2Act-Push), `inc_dof` the rare one (Where2Act-Pull). Best per task and column in **bold**. The paper's unseen-categories columns are named as in its caption (box, trash_can, safe). Our goal model fine-tunes our `actaim` (PointNet++ features), the paper's its tri-plane model.\n"
     );
     if t2.is_empty() {
         let _ = writeln!(md, "No Table II outcomes were recorded.\n");

@@ -22,7 +22,11 @@ use figures::{Figures, figures};
 use markdown::markdown;
 
 /// Table I's rows, in the paper's order.
-const TABLE1_ROWS: [&str; 4] = ["random", "where2act", "actaim_pn2", "actaim"];
+const TABLE1_ROWS: [&str; 4] = ["random", "where2act", "actaim_triplane", "actaim"];
+/// The paper's Table I rows, by its names: its `actaim` is the tri-plane
+/// model (our `actaim_triplane`), its `actaim_pn2` the PointNet++ ablation
+/// (the backbone of our `actaim`).
+const PAPER_TABLE1_ROWS: [&str; 4] = ["random", "where2act", "actaim_pn2", "actaim"];
 /// Table II's rows within a task, in the paper's order.
 const TABLE2_ROWS: [&str; 2] = ["where2act", "actaim"];
 
