@@ -854,11 +854,13 @@ pub fn train_goal(
         if n == 0 {
             return Err(Error::Data("no labeled interaction to fine-tune on".into()));
         }
+        let validation =
+            goal_pass_loss(&dataset, Split::Validation, &model, &goal, &encoder, device);
         let row = EpochLosses {
             epoch: epoch + 1,
             step: adam.step,
             train: sum / n as f64,
-            validation: None,
+            validation,
             terms: Vec::new(),
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples: samples as u64,
@@ -867,4 +869,56 @@ pub fn train_goal(
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }
     Ok(summary(meta, ck, local_bundle, curves))
+}
+
+/// The goal-conditional loss over the labeled interactions of `split`, in
+/// epoch 0's order, so that every call sees the same batches and so the
+/// same in-batch negatives: the goal run's validation curve, and a fixed
+/// yardstick where the epochs' training means (other batches, other
+/// negatives) are too noisy to compare. None if `split` is empty.
+fn goal_pass_loss(
+    dataset: &Dataset,
+    split: Split,
+    model: &ActAim,
+    goal: &GoalNet,
+    encoder: &Encoder,
+    device: Device,
+) -> Option<f64> {
+    tch::no_grad(|| {
+        mean_over(dataset.batches(0, split, Labels::LabeledOnly), |b| {
+            let inputs = Inputs::of_batch(b, device);
+            let (e0, e1) = codes(encoder, &inputs);
+            let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
+            let z = goal.forward(&e0a, &goal_codes);
+            model
+                .losses(&aug, &e0a, &goal_codes, Some(z), false)
+                .total
+                .double_value(&[])
+        })
+    })
+}
+
+/// The goal-conditional loss of a fine-tuned model on `split` of `shards`,
+/// held out as its goal run held out (see [`goal_pass_loss`]).
+///
+/// # Errors
+/// If the model has no goal net, or the shards cannot be read.
+pub fn goal_loss(loaded: &LoadedModel, shards: &Shards, split: Split) -> Result<Option<f64>> {
+    let goal = loaded.goal.as_ref().ok_or_else(|| {
+        Error::Config("the checkpoint has no goal net: run `actaim train goal` first".into())
+    })?;
+    let device = loaded.vs.device();
+    let dataset = Dataset::open(
+        Arc::clone(shards),
+        loaded.meta.encoder.input,
+        loaded.meta.options.loader(),
+    )?;
+    Ok(goal_pass_loss(
+        &dataset,
+        split,
+        &loaded.model,
+        goal,
+        &loaded.encoder,
+        device,
+    ))
 }

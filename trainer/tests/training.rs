@@ -16,7 +16,8 @@ use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::model::Backbone;
 use actaim_trainer::optim::Adam;
 use actaim_trainer::train::{
-    RunSummary, TrainOptions, load_encoder, train_actaim, train_autoencoder, train_goal,
+    RunSummary, TrainOptions, goal_loss, load_encoder, load_model, train_actaim, train_autoencoder,
+    train_goal,
 };
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
@@ -113,19 +114,41 @@ fn the_actaim_losses_fall_for_both_backbones_and_the_goal_net_trains() {
         .unwrap();
         let (first, last) = first_and_last(&s);
         assert!(last < first, "{backbone:?}: total loss {first} -> {last}");
-        if backbone == Backbone::TriPlane {
-            let g = train_goal(
-                &s.checkpoint,
-                &common::tiny_set(),
-                &dir.path().join("goal"),
-                &quick(3, 32, 1e-3),
-                DeviceChoice::Cpu,
-            )
-            .unwrap();
-            let (first, last) = first_and_last(&g);
-            assert!(last < first, "goal loss {first} -> {last}");
+        if backbone == Backbone::default() {
+            the_goal_net_trains(&s.checkpoint, &dir.path().join("goal"));
         }
     }
+}
+
+/// The goal run's loss on its training data, in a fixed order and with a
+/// fixed draw, falls from its first epoch to its sixth (resumed). The
+/// epochs' own training means are not compared: each sees other batches,
+/// so other in-batch negatives, and on a set this small that moves the
+/// mean more than a few steps of the goal net do.
+fn the_goal_net_trains(base: &Path, out: &Path) {
+    let fixed_loss = |s: &RunSummary| {
+        let loaded = load_model(&s.checkpoint, DeviceChoice::Cpu).unwrap();
+        tch::manual_seed(11);
+        goal_loss(&loaded, &common::tiny_set(), Split::Train)
+            .unwrap()
+            .expect("the tiny set has labeled interactions")
+    };
+    let goal = |epochs| {
+        train_goal(
+            base,
+            &common::tiny_set(),
+            out,
+            &quick(epochs, 16, 3e-3),
+            DeviceChoice::Cpu,
+        )
+        .unwrap()
+    };
+    let after_one = fixed_loss(&goal(1));
+    let after_six = fixed_loss(&goal(6));
+    assert!(
+        after_six < after_one,
+        "goal loss {after_one} after 1 epoch -> {after_six} after 6"
+    );
 }
 
 /// A run folder's epochs, as its checkpoint records them.
