@@ -373,6 +373,54 @@ fn sigterm_lets_a_worker_finish_its_batch_and_stop() {
     );
 }
 
+/// A worker asked to stop finishes its batch in hand first, which, with its
+/// coordinator gone, means retrying for its whole patience (120 s). A
+/// second SIGTERM stops it at once, in words, and loses nothing: a new
+/// coordinator and worker finish the campaign with every action once.
+#[test]
+fn a_second_sigterm_stops_a_worker_whose_coordinator_is_gone() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(dir.path(), KILLS);
+    let enc = encoder_file(dir.path());
+    let data = dir.path().join("data");
+    let (mut coord, port) = start_coordinator(&c, &data, &enc);
+    let shards = dir.path().join("shards");
+    let log_path = dir.path().join("worker.log");
+    let log = std::fs::File::create(&log_path).unwrap();
+    let mut w = common::start_worker_logged(
+        port,
+        shards.to_str().unwrap(),
+        "orphan",
+        &[],
+        std::process::Stdio::from(log),
+    );
+    let start = Instant::now();
+    while shard_files(&shards) < 2 {
+        assert!(start.elapsed() < Duration::from_secs(120), "no progress");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    kill9(&mut coord);
+    let pid = nix::unistd::Pid::from_raw(w.0.id() as i32);
+    let term = || {
+        nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).unwrap();
+    };
+    term();
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(
+        w.0.try_wait().unwrap().is_none(),
+        "with its coordinator gone, the worker waits to finish its batch"
+    );
+    term();
+    let status = wait(&mut w, Duration::from_secs(10));
+    let log = std::fs::read_to_string(&log_path).unwrap();
+    assert_eq!(status.code(), Some(130), "{log}");
+    assert!(log.contains("stopping at once"), "{log}");
+    let (_coord, port2) = start_coordinator_on(&c, &data, &enc, port);
+    let mut next = start_worker(port2, &shards, "next");
+    assert!(wait(&mut next, Duration::from_secs(300)).success());
+    assert_readers_exact(port2, &shards, KILLS_TOTAL);
+}
+
 /// The bug this guards against: a worker killed after its shard reached the
 /// store but before its commit was acknowledged left a shard the trainer
 /// read, while another worker redid the batch: the same action twice in the

@@ -191,28 +191,78 @@ pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
                 .await
                 .with_context(|| format!("binding the metrics endpoint {addr}"))?;
             tracing::info!(addr = %listener.local_addr()?, "metrics at /metrics");
-            tokio::spawn(actaim_worker::metrics::serve(listener, std::future::pending()));
+            tokio::spawn(actaim_worker::metrics::serve(
+                listener,
+                std::future::pending(),
+            ));
         }
-        // SIGTERM (and Ctrl-C): finish the batch in hand, then stop.
+        // SIGTERM (and Ctrl-C): finish the batch in hand, then stop. That
+        // can take up to the retry patience when the coordinator is away,
+        // so a second signal stops at once: as safe as SIGKILL, which the
+        // fault tests cover (the batch is leased again when its lease
+        // expires, and a shard left uncommitted is never read).
         let s = Arc::clone(&stop);
+        let mut signals = Shutdown::listen();
         tokio::spawn(async move {
-            #[cfg(unix)]
-            {
-                let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-                tokio::select! {
-                    _ = tokio::signal::ctrl_c() => {}
-                    _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
-                }
-            }
-            #[cfg(not(unix))]
-            let _ = tokio::signal::ctrl_c().await;
-            tracing::info!("stopping after the current batch");
+            signals.next().await;
+            tracing::info!("stopping after the current batch (signal again to stop at once)");
             s.store(true, Ordering::SeqCst);
+            signals.next().await;
+            tracing::warn!(
+                "stopping at once: the batch in hand is not committed; \
+                 the coordinator leases it again when its lease expires"
+            );
+            std::process::exit(STOPPED_AT_ONCE);
         });
         let summary = run_worker(options, stop).await?;
         println!("{}", serde_json::to_string(&summary)?);
         Ok(())
     })
+}
+
+/// The exit status of a worker stopped by a second signal.
+const STOPPED_AT_ONCE: i32 = 130;
+
+/// SIGTERM and Ctrl-C, listened for from creation on, so that a second
+/// signal sent while the first is handled is not missed.
+struct Shutdown {
+    #[cfg(unix)]
+    streams: Option<(tokio::signal::unix::Signal, tokio::signal::unix::Signal)>,
+}
+
+impl Shutdown {
+    fn listen() -> Self {
+        #[cfg(unix)]
+        {
+            use tokio::signal::unix::{SignalKind, signal};
+            let streams = signal(SignalKind::terminate())
+                .and_then(|t| Ok((t, signal(SignalKind::interrupt())?)));
+            if let Err(e) = &streams {
+                tracing::warn!("cannot listen for SIGTERM and Ctrl-C ({e}): they stop at once");
+            }
+            Self {
+                streams: streams.ok(),
+            }
+        }
+        #[cfg(not(unix))]
+        Self {}
+    }
+
+    /// Resolves at the next signal.
+    async fn next(&mut self) {
+        #[cfg(unix)]
+        match self.streams.as_mut() {
+            Some((term, int)) => {
+                tokio::select! {
+                    _ = term.recv() => {}
+                    _ = int.recv() => {}
+                }
+            }
+            None => std::future::pending::<()>().await,
+        }
+        #[cfg(not(unix))]
+        let _ = tokio::signal::ctrl_c().await;
+    }
 }
 
 fn spawn_worker(
