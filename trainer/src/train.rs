@@ -835,18 +835,14 @@ pub fn train_goal(
         let start = Instant::now();
         let (mut sum, mut n, mut samples) = (0.0, 0usize, 0usize);
         for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
-            let inputs = Inputs::of_batch(&batch, device);
-            let (e0, e1) = codes(&encoder, &inputs);
-            let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
             adam.set_lr(rate(options, &meta, epoch, n as u64));
             adam.zero_grad();
-            let z = goal.forward(&e0a, &goal_codes);
-            let l = model.losses(&aug, &e0a, &goal_codes, Some(z), true);
+            let (l, rows) = goal_batch_losses(&batch, &model, &goal, &encoder, device, true);
             l.total.backward();
             adam.step();
             sum += l.total.double_value(&[]);
             n += 1;
-            samples += aug.labels.size()[0] as usize;
+            samples += rows;
             pb.inc(1);
             pb.set_message(format!("loss {:.4} acc {:.2}", sum / n as f64, l.accuracy));
         }
@@ -886,16 +882,28 @@ fn goal_pass_loss(
 ) -> Option<f64> {
     tch::no_grad(|| {
         mean_over(dataset.batches(0, split, Labels::LabeledOnly), |b| {
-            let inputs = Inputs::of_batch(b, device);
-            let (e0, e1) = codes(encoder, &inputs);
-            let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
-            let z = goal.forward(&e0a, &goal_codes);
-            model
-                .losses(&aug, &e0a, &goal_codes, Some(z), false)
-                .total
-                .double_value(&[])
+            let (l, _) = goal_batch_losses(b, model, goal, encoder, device, false);
+            l.total.double_value(&[])
         })
     })
+}
+
+/// One batch's goal-conditional losses, its negatives added (and how many
+/// rows that made).
+fn goal_batch_losses(
+    batch: &Batch,
+    model: &ActAim,
+    goal: &GoalNet,
+    encoder: &Encoder,
+    device: Device,
+    train: bool,
+) -> (crate::model::Losses, usize) {
+    let inputs = Inputs::of_batch(batch, device);
+    let (e0, e1) = codes(encoder, &inputs);
+    let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
+    let z = goal.forward(&e0a, &goal_codes);
+    let rows = aug.labels.size()[0] as usize;
+    (model.losses(&aug, &e0a, &goal_codes, Some(z), train), rows)
 }
 
 /// The goal-conditional loss of a fine-tuned model on `split` of `shards`,
