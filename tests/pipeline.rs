@@ -120,6 +120,19 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
     assert!(!table1.is_empty() && !table2.is_empty());
     let metrics: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    // Every model says where it trained: here, where it was evaluated.
+    let machine = metrics["machine"].as_str().unwrap();
+    assert_eq!(outcomes["machine"], machine);
+    let models = metrics["models"].as_array().unwrap();
+    assert_eq!(models.len(), 5, "{models:?}");
+    for m in models {
+        assert_eq!(m["trained_on"], serde_json::json!([machine]), "{m}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        report.contains("- trained on: the same machine\n"),
+        "{report}"
+    );
     same_numbers(
         &metrics["table1"],
         &serde_json::to_value(actaim_eval::metrics::table1(&table1)).unwrap(),

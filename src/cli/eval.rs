@@ -156,6 +156,10 @@ pub struct OutcomesFile {
     pub config: EvalConfig,
     #[serde(default)]
     pub checkpoints: BTreeMap<String, String>,
+    /// The machine the outcomes were made on (empty in older files): the
+    /// proposals' networks run on libtorch's CPU kernels too.
+    #[serde(default)]
+    pub machine: String,
     pub results: EvalResults,
 }
 
@@ -206,8 +210,20 @@ fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<
             batch_size: meta.options.batch_size,
             lr: meta.options.lr,
             decay_epochs: meta.options.decay_epochs,
+            trained_on: distinct(meta.history.iter().map(|h| h.machine.as_str())),
             sha256,
         });
+    }
+    out
+}
+
+/// Each non-empty string of `items` once, in first-seen order.
+fn distinct<'a>(items: impl Iterator<Item = &'a str>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for s in items {
+        if !s.is_empty() && !out.iter().any(|o| o == s) {
+            out.push(s.to_string());
+        }
     }
     out
 }
@@ -242,6 +258,7 @@ pub fn eval(a: &EvalArgs) -> anyhow::Result<PathBuf> {
         &OutcomesFile {
             config,
             checkpoints,
+            machine: actaim_trainer::device::machine(),
             results,
         },
     )?;
@@ -279,38 +296,6 @@ pub struct ReportArgs {
     pub shards: Option<String>,
     #[command(flatten)]
     pub s3: super::store::S3Args,
-}
-
-/// The machine, in words, for the report.
-pub fn machine() -> String {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
-    format!("{cores} cores, {model}{}", vector_width())
-}
-
-/// The widest x86 vector extension the CPU has: libtorch's MKL and oneDNN
-/// pick their kernels by it, and one seed trains other weights on an
-/// AVX-512 CPU than on an AVX2 one (README, Results), so the report says
-/// which it ran on.
-fn vector_width() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return ", AVX-512";
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return ", AVX2";
-        }
-    }
-    ""
 }
 
 /// Writes the run folder's report from its outcomes; returns report.md.
@@ -362,7 +347,11 @@ pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
         point_scores: outcomes.results.point_scores,
         curves,
         stages,
-        machine: machine(),
+        machine: if outcomes.machine.is_empty() {
+            actaim_trainer::device::machine()
+        } else {
+            outcomes.machine.clone()
+        },
         models: model_infos(&layout, &outcomes.checkpoints),
         proposals: outcomes.config.proposals,
         seed: outcomes.config.seed,

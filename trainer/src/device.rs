@@ -1,5 +1,6 @@
 //! Where the networks run: the CPU by default, CUDA when asked and present;
-//! and the C allocator settings libtorch runs fast with on the CPU.
+//! the C allocator settings libtorch runs fast with on the CPU; and the
+//! machine, in words, that a run trained and was evaluated on.
 
 use std::str::FromStr;
 
@@ -61,3 +62,97 @@ impl DeviceChoice {
 pub const MALLOC_TUNABLES: &str = "glibc.malloc.mmap_threshold=33554432:\
     glibc.malloc.trim_threshold=2147483647:glibc.malloc.top_pad=268435456:\
     glibc.malloc.hugetlb=1";
+
+/// The environment variables that hold libtorch's CPU kernels to a narrower
+/// instruction set (ATen's vectorised loops, MKL's GEMM, oneDNN's
+/// convolutions). With none set each library takes the widest the CPU has,
+/// and one seed trains other weights on an AVX-512 CPU than on an AVX2 one;
+/// pinned to AVX2 an AVX-512 AMD EPYC trained the AVX2 EPYC's weights
+/// (README, Reproducible).
+pub const KERNEL_PINS: [&str; 5] = [
+    "ATEN_CPU_CAPABILITY",
+    "MKL_ENABLE_INSTRUCTIONS",
+    "MKL_CBWR",
+    "ONEDNN_MAX_CPU_ISA",
+    "DNNL_MAX_CPU_ISA",
+];
+
+/// The machine, in words: cores, CPU model, its widest x86 vector
+/// extension and any kernel pin in force, e.g. `2 cores, AMD EPYC,
+/// AVX-512, kernels ATEN_CPU_CAPABILITY=avx2`. Training runs record it per
+/// epoch and the evaluation per outcomes file, since the CPU's kernels
+/// decide the weights one seed gives.
+pub fn machine() -> String {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let pins = kernel_pins(|name| std::env::var(name).ok());
+    format!("{cores} cores, {model}{}{pins}", vector_width())
+}
+
+/// `, kernels NAME=VALUE ...` for each of [`KERNEL_PINS`] that `lookup`
+/// finds set (not empty); nothing when none is.
+pub fn kernel_pins(lookup: impl Fn(&str) -> Option<String>) -> String {
+    let set: Vec<String> = KERNEL_PINS
+        .iter()
+        .filter_map(|name| {
+            let value = lookup(name)?;
+            let value = value.trim();
+            (!value.is_empty()).then(|| format!("{name}={value}"))
+        })
+        .collect();
+    if set.is_empty() {
+        String::new()
+    } else {
+        format!(", kernels {}", set.join(" "))
+    }
+}
+
+/// The widest x86 vector extension the CPU has (what MKL and oneDNN pick
+/// their kernels by, unpinned).
+fn vector_width() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return ", AVX-512";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return ", AVX2";
+        }
+    }
+    ""
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_pins_name_each_variable_set_in_a_fixed_order() {
+        assert_eq!(kernel_pins(|_| None), "");
+        assert_eq!(kernel_pins(|_| Some("  ".into())), "");
+        let env = |name: &str| match name {
+            "ONEDNN_MAX_CPU_ISA" => Some("AVX2".to_string()),
+            "ATEN_CPU_CAPABILITY" => Some("avx2".to_string()),
+            _ => None,
+        };
+        assert_eq!(
+            kernel_pins(env),
+            ", kernels ATEN_CPU_CAPABILITY=avx2 ONEDNN_MAX_CPU_ISA=AVX2"
+        );
+    }
+
+    #[test]
+    fn the_machine_names_its_cores() {
+        let m = machine();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        assert!(m.starts_with(&format!("{cores} cores, ")), "{m}");
+    }
+}

@@ -122,6 +122,11 @@ pub struct EpochLosses {
     /// The learning rate of the epoch's last step (see [`crate::schedule`]).
     #[serde(default)]
     pub lr: f64,
+    /// The machine the epoch ran on ([`crate::device::machine`]): the CPU's
+    /// kernels decide the weights a seed gives, and a resumed run may
+    /// train its epochs on different machines. Empty in older checkpoints.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub machine: String,
 }
 
 /// A run's progress, in the checkpoint's JSON.
@@ -268,7 +273,7 @@ fn copy_bundle(from: &Path, out: &Path) -> Result<PathBuf> {
 /// Records a finished epoch: logs it, checkpoints, rewrites the curves.
 fn finish_epoch(
     meta: &mut RunMeta,
-    row: EpochLosses,
+    mut row: EpochLosses,
     ck: &Checkpoint,
     vs: &VarStore,
     adam: &Adam,
@@ -281,6 +286,7 @@ fn finish_epoch(
         validation = row.validation,
         "epoch done"
     );
+    row.machine = crate::device::machine();
     meta.history.push(row);
     ck.save(vs, Some(adam), meta)?;
     write_curves(curves, &meta.history)
@@ -365,6 +371,7 @@ pub fn train_autoencoder(
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples,
             lr: adam.lr(),
+            machine: String::new(),
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
         let note = format!("autoencoder epoch {} of {}", epoch + 1, options.epochs);
@@ -724,6 +731,7 @@ pub fn train_model(
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples: samples as u64,
             lr: adam.lr(),
+            machine: String::new(),
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }
@@ -861,6 +869,7 @@ pub fn train_goal(
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples: samples as u64,
             lr: adam.lr(),
+            machine: String::new(),
         };
         finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
     }

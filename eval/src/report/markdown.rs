@@ -36,6 +36,7 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
     if !inputs.machine.is_empty() {
         let _ = writeln!(md, "- machine: {}", inputs.machine);
     }
+    trained_on(md, inputs);
     let observations: BTreeSet<_> = inputs
         .table1_outcomes
         .iter()
@@ -99,6 +100,34 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
             let _ = writeln!(md, "| {name} | {s:.1} | {} % |", pct(share));
         }
         let _ = writeln!(md, "| **total** | **{total:.1}** | 100.0 % |\n");
+    }
+}
+
+/// Where the models trained, when it is recorded and is not simply the
+/// evaluation's machine: libtorch's CPU kernels decide the weights one
+/// seed gives (README, Reproducible).
+fn trained_on(md: &mut String, inputs: &ReportInputs) {
+    let mut machines: Vec<&str> = Vec::new();
+    for m in inputs.models.iter().flat_map(|m| &m.trained_on) {
+        if !machines.contains(&m.as_str()) {
+            machines.push(m);
+        }
+    }
+    match machines.as_slice() {
+        [] => {}
+        [one] if *one == inputs.machine => {
+            let _ = writeln!(md, "- trained on: the same machine");
+        }
+        [one] => {
+            let _ = writeln!(md, "- trained on: {one}");
+        }
+        _ => {
+            for m in &inputs.models {
+                if !m.trained_on.is_empty() {
+                    let _ = writeln!(md, "- {} trained on: {}", m.name, m.trained_on.join("; "));
+                }
+            }
+        }
     }
 }
 
@@ -570,5 +599,54 @@ fn figures_section(md: &mut String, figs: &Figures) {
             let _ = writeln!(md, "- {n}");
         }
         md.push('\n');
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::ModelInfo;
+
+    fn made_with(machine: &str, trained: &[(&str, &[&str])]) -> String {
+        let inputs = ReportInputs {
+            machine: machine.into(),
+            models: trained
+                .iter()
+                .map(|(name, on)| ModelInfo {
+                    name: (*name).into(),
+                    trained_on: on.iter().map(|m| (*m).to_string()).collect(),
+                    ..ModelInfo::default()
+                })
+                .collect(),
+            ..ReportInputs::default()
+        };
+        let mut md = String::new();
+        how_it_was_made(&mut md, &inputs);
+        md
+    }
+
+    #[test]
+    fn the_report_says_where_the_models_trained() {
+        let same = made_with("2 cores, X", &[("actaim", &["2 cores, X"])]);
+        assert!(same.contains("- trained on: the same machine\n"), "{same}");
+        let other = made_with(
+            "2 cores, X",
+            &[("actaim", &["2 cores, Y"]), ("goal", &["2 cores, Y"])],
+        );
+        assert!(other.contains("- trained on: 2 cores, Y\n"), "{other}");
+        let mixed = made_with(
+            "2 cores, X",
+            &[
+                ("actaim", &["2 cores, X", "2 cores, Y"]),
+                ("goal", &["2 cores, X"]),
+            ],
+        );
+        assert!(
+            mixed.contains("- actaim trained on: 2 cores, X; 2 cores, Y\n"),
+            "{mixed}"
+        );
+        assert!(mixed.contains("- goal trained on: 2 cores, X\n"), "{mixed}");
+        let unrecorded = made_with("2 cores, X", &[("actaim", &[])]);
+        assert!(!unrecorded.contains("trained on"), "{unrecorded}");
     }
 }

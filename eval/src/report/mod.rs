@@ -47,7 +47,7 @@ pub struct ReportInputs {
     pub curves: Vec<(String, PathBuf)>,
     /// (stage name, seconds) of the pipeline.
     pub stages: Vec<(String, f64)>,
-    /// The machine it ran on, e.g. "2-core Xeon VM".
+    /// The machine the evaluation ran on, e.g. "2 cores, AMD EPYC, AVX2".
     pub machine: String,
     /// The trained models: digests and training budgets.
     pub models: Vec<ModelInfo>,
@@ -82,6 +82,10 @@ pub struct ModelInfo {
     /// were).
     #[serde(skip_serializing_if = "is_zero")]
     pub decay_epochs: u32,
+    /// The machines its epochs ran on, each once, first epoch's first
+    /// (empty for checkpoints older than the record).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trained_on: Vec<String>,
 }
 
 fn is_zero(n: &u32) -> bool {
