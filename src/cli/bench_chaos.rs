@@ -254,6 +254,11 @@ pub fn run(plan: &ChaosPlan, dir: &Path) -> anyhow::Result<ChaosReport> {
     );
     let mut finished = vec![false; plan.workers];
     let limit = Duration::from_secs(3600);
+    let faults = plan.worker_kills + plan.coordinator_kills + plan.pauses;
+    let rt = super::collect::runtime()?;
+    // The process stopped now and when it resumes. A pause does not hold
+    // the schedule up: the other processes go on, and so do the faults.
+    let mut paused: Option<(u32, Instant)> = None;
     while !finished.iter().all(|f| *f) {
         if start.elapsed() > limit {
             bail!(
@@ -261,7 +266,13 @@ pub fn run(plan: &ChaosPlan, dir: &Path) -> anyhow::Result<ChaosReport> {
                 logs.display()
             );
         }
-        std::thread::sleep(Duration::from_millis(rng.random_range(100..1000)));
+        std::thread::sleep(Duration::from_millis(rng.random_range(50..300)));
+        if let Some((pid, until)) = paused
+            && Instant::now() >= until
+        {
+            signal(pid, Signal::SIGCONT);
+            paused = None;
+        }
         for (i, w) in workers.iter_mut().enumerate() {
             if let Some(status) = w.child.try_wait()? {
                 if !status.success() {
@@ -286,6 +297,19 @@ pub fn run(plan: &ChaosPlan, dir: &Path) -> anyhow::Result<ChaosReport> {
         let total: u32 = left.iter().sum();
         if total == 0 {
             continue;
+        }
+        // Paced by the campaign's progress, not the clock: fault k (from 1)
+        // waits until k / faults of the first FAULTS_WITHIN of the actions
+        // are done, so a fast machine gets the same storm as a slow one (at
+        // 100-1000 ms apart, the campaign outran the schedule on a fast
+        // CPU). A coordinator that does not answer (down, restarting,
+        // paused) just delays it.
+        let delivered = faults - total;
+        let share = FAULTS_WITHIN * f64::from(delivered + 1) / f64::from(faults);
+        let due = (plan.actions() as f64 * share) as u64;
+        match completed_actions(&rt, &url) {
+            Some(done) if done >= due => {}
+            _ => continue,
         }
         let mut pick = rng.random_range(0..total);
         let w = rng.random_range(0..plan.workers);
@@ -314,24 +338,28 @@ pub fn run(plan: &ChaosPlan, dir: &Path) -> anyhow::Result<ChaosReport> {
                 coordinator = CoordinatorProcess::start(&spec, port)?;
                 report.coordinator_kills += 1;
             }
+            // One pause at a time; a process killed while stopped is gone,
+            // and its resume signal finds nothing.
+            Fault::PauseWorker(_) | Fault::PauseCoordinator if paused.is_some() => continue,
             Fault::PauseWorker(i) => {
                 let pid = workers[i].child.id();
                 signal(pid, Signal::SIGSTOP);
-                std::thread::sleep(pause);
-                signal(pid, Signal::SIGCONT);
+                paused = Some((pid, Instant::now() + pause));
                 report.worker_pauses += 1;
             }
             Fault::PauseCoordinator => {
                 let pid = coordinator.child.id();
                 signal(pid, Signal::SIGSTOP);
-                std::thread::sleep(pause);
-                signal(pid, Signal::SIGCONT);
+                paused = Some((pid, Instant::now() + pause));
                 report.coordinator_pauses += 1;
             }
         }
         tracing::debug!(?fault, "delivered");
         progress.inc(1);
         progress.set_message(format!("{fault:?}"));
+    }
+    if let Some((pid, _)) = paused {
+        signal(pid, Signal::SIGCONT);
     }
     progress.finish_and_clear();
     report.wall_s = start.elapsed().as_secs_f64();
@@ -347,6 +375,28 @@ pub fn run(plan: &ChaosPlan, dir: &Path) -> anyhow::Result<ChaosReport> {
     count(&url, &shards, &mut report)?;
     drop(coordinator);
     Ok(report)
+}
+
+/// The share of the campaign's actions over which the faults are spread:
+/// the rest leaves room for a pause (the other worker goes on) and for the
+/// redone work after the last kill, before the campaign can end.
+const FAULTS_WITHIN: f64 = 0.4;
+
+/// The campaign's completed actions, if its coordinator answers within a
+/// second.
+fn completed_actions(rt: &tokio::runtime::Runtime, url: &str) -> Option<u64> {
+    use actaim_proto::v1::CampaignStatusRequest;
+    use actaim_proto::v1::coordinator_client::CoordinatorClient;
+    rt.block_on(async {
+        tokio::time::timeout(Duration::from_secs(1), async {
+            let mut c = CoordinatorClient::connect(url.to_string()).await.ok()?;
+            let status = c.campaign_status(CampaignStatusRequest {}).await.ok()?;
+            Some(status.into_inner().actions_completed)
+        })
+        .await
+        .ok()
+        .flatten()
+    })
 }
 
 /// Fills in what the readers yield and the campaign's own counts.
