@@ -210,20 +210,11 @@ fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<
             batch_size: meta.options.batch_size,
             lr: meta.options.lr,
             decay_epochs: meta.options.decay_epochs,
-            trained_on: distinct(meta.history.iter().map(|h| h.machine.as_str())),
+            trained_on: actaim_eval::report::distinct(
+                meta.history.iter().map(|h| h.machine.as_str()),
+            ),
             sha256,
         });
-    }
-    out
-}
-
-/// Each non-empty string of `items` once, in first-seen order.
-fn distinct<'a>(items: impl Iterator<Item = &'a str>) -> Vec<String> {
-    let mut out: Vec<String> = Vec::new();
-    for s in items {
-        if !s.is_empty() && !out.iter().any(|o| o == s) {
-            out.push(s.to_string());
-        }
     }
     out
 }

@@ -107,12 +107,13 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
 /// evaluation's machine: libtorch's CPU kernels decide the weights one
 /// seed gives (README, Reproducible).
 fn trained_on(md: &mut String, inputs: &ReportInputs) {
-    let mut machines: Vec<&str> = Vec::new();
-    for m in inputs.models.iter().flat_map(|m| &m.trained_on) {
-        if !machines.contains(&m.as_str()) {
-            machines.push(m);
-        }
-    }
+    let machines = super::distinct(
+        inputs
+            .models
+            .iter()
+            .flat_map(|m| &m.trained_on)
+            .map(String::as_str),
+    );
     match machines.as_slice() {
         [] => {}
         [one] if *one == inputs.machine => {

@@ -88,6 +88,18 @@ pub struct ModelInfo {
     pub trained_on: Vec<String>,
 }
 
+/// Each non-empty string of `items` once, in first-seen order (the
+/// machines of a model's epochs, or of all models).
+pub fn distinct<'a>(items: impl Iterator<Item = &'a str>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for s in items {
+        if !s.is_empty() && !out.iter().any(|o| o == s) {
+            out.push(s.to_string());
+        }
+    }
+    out
+}
+
 fn is_zero(n: &u32) -> bool {
     *n == 0
 }
