@@ -157,6 +157,17 @@ impl TriPlaneEncoder {
     /// scaled to [-1, 1] per axis (see [`to_grid_coords`]); `planes` are
     /// per task and `task_index` `[B]` picks each point's task.
     pub fn point_features(planes: &Tensor, task_index: &Tensor, grid: &Tensor) -> Tensor {
+        if planes.size()[0] == 1 && !planes.requires_grad() && grid.dim() == 2 {
+            // One task's points at inference (the evaluation prepares every
+            // visible point of an observation): its planes sampled at all
+            // of them at once. Copying the planes for each point made a
+            // [B, 3, C, R, R] tensor of 140-640 MB per observation, freshly
+            // mapped and zeroed by the kernel: a fifth of the evaluation's
+            // time. The values are the same bit for bit (tested). Training
+            // keeps the copy: its gradient sums into the planes in its own
+            // order.
+            return Self::sample(planes, &grid.unsqueeze(0)).squeeze_dim(0);
+        }
         let per_sample = planes.index_select(0, task_index);
         Self::sample(&per_sample, grid)
     }
@@ -204,4 +215,24 @@ pub fn to_grid_coords(points: &Tensor, origin: &Tensor, voxel: &Tensor, resoluti
     };
     let idx = (points - o) / v - 0.5;
     idx / ((resolution - 1) as f64 / 2.0) - 1.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    #[test]
+    fn one_tasks_points_sampled_at_once_equal_the_per_point_copies() {
+        tch::manual_seed(7);
+        let planes = Tensor::randn([1, 3, 32, 40, 40], (Kind::Float, Device::Cpu));
+        // 1,001 points (no multiple of a vector's width), some outside the
+        // grid (zero padding).
+        let grid = Tensor::rand([1001, 3], (Kind::Float, Device::Cpu)) * 2.4 - 1.2;
+        let index = Tensor::zeros([1001], (Kind::Int64, Device::Cpu));
+        let at_once = TriPlaneEncoder::point_features(&planes, &index, &grid);
+        let copied = TriPlaneEncoder::sample(&planes.index_select(0, &index), &grid);
+        assert_eq!(at_once.size(), vec![1001, 96]);
+        assert!(at_once.equal(&copied), "the two paths differ");
+    }
 }
