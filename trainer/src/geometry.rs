@@ -8,7 +8,7 @@
 //! a batch's samples share few observations.
 
 use tch::nn::{self, Module};
-use tch::{Kind, Tensor};
+use tch::{Device, Kind, Tensor};
 
 /// Feature channels per plane (the public code: 32).
 pub const PLANE_CHANNELS: i64 = 32;
@@ -156,20 +156,50 @@ impl TriPlaneEncoder {
     /// Point features `[B, 96]` for points `[B, 3]` given in grid units
     /// scaled to [-1, 1] per axis (see [`to_grid_coords`]); `planes` are
     /// per task and `task_index` `[B]` picks each point's task.
+    ///
+    /// Without gradients (inference, validation), each task's planes are
+    /// sampled once at all of its points. Copying the planes for every
+    /// point instead (`index_select`, then one point per copy) made a
+    /// `[B, 3, C, R, R]` tensor, 140 to 640 MB for the evaluation's every
+    /// visible point of an observation, freshly mapped and zeroed by the
+    /// kernel each time: a fifth of the evaluation's CPU time. The features
+    /// are the same bit for bit (tested). Training keeps the copies: their
+    /// gradient sums each texel's contributions in the points' order, and
+    /// grid_sample's backward over many points sums them corner by corner,
+    /// another order, so the trained weights would change (tried: the
+    /// tri-plane run's first-epoch loss moved from 10.871 to 10.934).
     pub fn point_features(planes: &Tensor, task_index: &Tensor, grid: &Tensor) -> Tensor {
-        if planes.size()[0] == 1 && !planes.requires_grad() && grid.dim() == 2 {
-            // One task's points at inference (the evaluation prepares every
-            // visible point of an observation): its planes sampled at all
-            // of them at once. Copying the planes for each point made a
-            // [B, 3, C, R, R] tensor of 140-640 MB per observation, freshly
-            // mapped and zeroed by the kernel: a fifth of the evaluation's
-            // time. The values are the same bit for bit (tested). Training
-            // keeps the copy: its gradient sums into the planes in its own
-            // order.
+        if planes.requires_grad() || grid.dim() != 2 {
+            let per_sample = planes.index_select(0, task_index);
+            return Self::sample(&per_sample, grid);
+        }
+        let tasks = planes.size()[0];
+        if tasks == 1 {
             return Self::sample(planes, &grid.unsqueeze(0)).squeeze_dim(0);
         }
-        let per_sample = planes.index_select(0, task_index);
-        Self::sample(&per_sample, grid)
+        let device = grid.device();
+        let rows: Vec<i64> =
+            Vec::<i64>::try_from(task_index.to_device(Device::Cpu)).unwrap_or_default();
+        let mut order = Vec::with_capacity(rows.len());
+        let mut parts = Vec::new();
+        for t in 0..tasks {
+            let mine: Vec<i64> = (0..rows.len() as i64)
+                .filter(|&i| rows[i as usize] == t)
+                .collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let idx = Tensor::from_slice(&mine).to_device(device);
+            let points = grid.index_select(0, &idx).unsqueeze(0);
+            parts.push(Self::sample(&planes.narrow(0, t, 1), &points).squeeze_dim(0));
+            order.extend(mine);
+        }
+        // Rows back in the points' order: position of row i in `order`.
+        let mut back = vec![0i64; order.len()];
+        for (k, &i) in order.iter().enumerate() {
+            back[i as usize] = k as i64;
+        }
+        Tensor::cat(&parts, 0).index_select(0, &Tensor::from_slice(&back).to_device(device))
     }
 
     /// Like [`Self::point_features`] with planes already per row: planes
@@ -220,7 +250,11 @@ pub fn to_grid_coords(points: &Tensor, origin: &Tensor, voxel: &Tensor, resoluti
 #[cfg(test)]
 mod tests {
     use super::*;
-    use tch::Device;
+
+    /// The per-point copies the features were once sampled from.
+    fn copied(planes: &Tensor, index: &Tensor, grid: &Tensor) -> Tensor {
+        TriPlaneEncoder::sample(&planes.index_select(0, index), grid)
+    }
 
     #[test]
     fn one_tasks_points_sampled_at_once_equal_the_per_point_copies() {
@@ -231,8 +265,40 @@ mod tests {
         let grid = Tensor::rand([1001, 3], (Kind::Float, Device::Cpu)) * 2.4 - 1.2;
         let index = Tensor::zeros([1001], (Kind::Int64, Device::Cpu));
         let at_once = TriPlaneEncoder::point_features(&planes, &index, &grid);
-        let copied = TriPlaneEncoder::sample(&planes.index_select(0, &index), &grid);
         assert_eq!(at_once.size(), vec![1001, 96]);
-        assert!(at_once.equal(&copied), "the two paths differ");
+        assert!(
+            at_once.equal(&copied(&planes, &index, &grid)),
+            "the two paths differ"
+        );
+    }
+
+    /// A validation batch: 64 points of 8 tasks, interleaved, two of them
+    /// on one point.
+    #[test]
+    fn a_batchs_features_equal_the_per_point_copies() {
+        tch::manual_seed(8);
+        let planes = Tensor::randn([8, 3, 32, 40, 40], (Kind::Float, Device::Cpu));
+        let grid = Tensor::rand([64, 3], (Kind::Float, Device::Cpu)) * 2.4 - 1.2;
+        grid.narrow(0, 0, 4).copy_(&grid.narrow(0, 8, 4));
+        let index = Tensor::from_slice(&(0..64).map(|i| (i * 5) % 8).collect::<Vec<i64>>());
+        let grouped = TriPlaneEncoder::point_features(&planes, &index, &grid);
+        assert_eq!(grouped.size(), vec![64, 96]);
+        assert!(
+            grouped.equal(&copied(&planes, &index, &grid)),
+            "the two paths differ"
+        );
+    }
+
+    /// Training (the planes need a gradient) takes the copies.
+    #[test]
+    fn with_gradients_the_features_are_the_copies_own() {
+        tch::manual_seed(9);
+        let planes =
+            Tensor::randn([2, 3, 32, 40, 40], (Kind::Float, Device::Cpu)).set_requires_grad(true);
+        let grid = Tensor::rand([16, 3], (Kind::Float, Device::Cpu)) * 2.0 - 1.0;
+        let index = Tensor::from_slice(&(0..16).map(|i| i % 2).collect::<Vec<i64>>());
+        let features = TriPlaneEncoder::point_features(&planes, &index, &grid);
+        assert!(features.requires_grad());
+        assert!(features.equal(&copied(&planes, &index, &grid)));
     }
 }
