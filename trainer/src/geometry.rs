@@ -173,33 +173,19 @@ impl TriPlaneEncoder {
             let per_sample = planes.index_select(0, task_index);
             return Self::sample(&per_sample, grid);
         }
-        let tasks = planes.size()[0];
-        if tasks == 1 {
-            return Self::sample(planes, &grid.unsqueeze(0)).squeeze_dim(0);
-        }
         let device = grid.device();
-        let rows: Vec<i64> =
-            Vec::<i64>::try_from(task_index.to_device(Device::Cpu)).unwrap_or_default();
-        let mut order = Vec::with_capacity(rows.len());
-        let mut parts = Vec::new();
-        for t in 0..tasks {
-            let mine: Vec<i64> = (0..rows.len() as i64)
-                .filter(|&i| rows[i as usize] == t)
-                .collect();
+        let tasks = planes.size()[0] as usize;
+        let mut out = Tensor::zeros([grid.size()[0], POINT_FEATURE_DIM], (Kind::Float, device));
+        for (t, mine) in rows_of_each_task(task_index, tasks).iter().enumerate() {
             if mine.is_empty() {
                 continue;
             }
-            let idx = Tensor::from_slice(&mine).to_device(device);
+            let idx = Tensor::from_slice(mine).to_device(device);
             let points = grid.index_select(0, &idx).unsqueeze(0);
-            parts.push(Self::sample(&planes.narrow(0, t, 1), &points).squeeze_dim(0));
-            order.extend(mine);
+            let f = Self::sample(&planes.narrow(0, t as i64, 1), &points).squeeze_dim(0);
+            out = out.index_copy(0, &idx, &f);
         }
-        // Rows back in the points' order: position of row i in `order`.
-        let mut back = vec![0i64; order.len()];
-        for (k, &i) in order.iter().enumerate() {
-            back[i as usize] = k as i64;
-        }
-        Tensor::cat(&parts, 0).index_select(0, &Tensor::from_slice(&back).to_device(device))
+        out
     }
 
     /// Like [`Self::point_features`] with planes already per row: planes
@@ -232,6 +218,20 @@ impl TriPlaneEncoder {
         let out = Tensor::cat(&feats, 2);
         if single { out.squeeze_dim(1) } else { out }
     }
+}
+
+/// The rows of `task_index` (`[B]`, each row's task) that belong to each of
+/// `tasks` tasks, in row order.
+pub fn rows_of_each_task(task_index: &Tensor, tasks: usize) -> Vec<Vec<i64>> {
+    let rows: Vec<i64> =
+        Vec::<i64>::try_from(task_index.to_device(Device::Cpu)).unwrap_or_default();
+    let mut out = vec![Vec::new(); tasks];
+    for (i, &t) in rows.iter().enumerate() {
+        if let Some(mine) = usize::try_from(t).ok().and_then(|t| out.get_mut(t)) {
+            mine.push(i as i64);
+        }
+    }
+    out
 }
 
 /// World points `[B, 3]` (or `[B, N, 3]`) to [-1, 1] grid coordinates given

@@ -14,7 +14,7 @@ use tch::nn::{self, Module};
 use tch::{Device, Kind, Tensor};
 
 use crate::data::{Batch, TaskData};
-use crate::geometry::{POINT_FEATURE_DIM, TriPlaneEncoder, to_grid_coords};
+use crate::geometry::{POINT_FEATURE_DIM, TriPlaneEncoder, rows_of_each_task, to_grid_coords};
 use crate::pointnet::PointNetEncoder;
 
 /// The mode latent's size (public code: 64).
@@ -329,22 +329,15 @@ impl ActAim {
         };
         let device = points.device();
         let mut out = Tensor::zeros([points.size()[0], POINT_FEATURE_DIM], (Kind::Float, device));
-        let rows: Vec<i64> =
-            Vec::<i64>::try_from(task_index.to_device(Device::Cpu)).unwrap_or_default();
-        for (t, task) in inputs.tasks.iter().enumerate() {
-            let mine: Vec<i64> = rows
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| **r == t as i64)
-                .map(|(i, _)| i as i64)
-                .collect();
+        let rows = rows_of_each_task(task_index, inputs.tasks.len());
+        for (task, mine) in inputs.tasks.iter().zip(&rows) {
             if mine.is_empty() || task.cloud.is_empty() {
                 continue;
             }
             let cloud: Vec<f32> = task.cloud.iter().flatten().copied().collect();
             let cloud = Tensor::from_slice(&cloud).view([-1, 3]).to_device(device);
             let feats = pn.encode(&cloud);
-            let idx = Tensor::from_slice(&mine).to_device(device);
+            let idx = Tensor::from_slice(mine).to_device(device);
             let f = pn.point_features(&feats, &points.index_select(0, &idx));
             out = out.index_copy(0, &idx, &f);
         }
