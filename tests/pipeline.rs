@@ -256,13 +256,15 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
         let ssr = r["actaim"]["ssr"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&ssr), "{r}");
     }
-    // The tri-plane ablation is scored alike, into its own folder: the
-    // default model's sweep is left as it was.
+    // The tri-plane ablation is scored alike, into its own folder (here
+    // with 4 critic-ranked action candidates per proposal): the default
+    // model's sweep is left as it was.
     let o = Command::new(BIN)
         .args(["tune", "--run"])
         .arg(&out)
         .args(["--model", "actaim_triplane", "--per-category", "1"])
         .args(["--top-fractions", "0.2", "--latent-scales", "0.75"])
+        .args(["--action-candidates", "4"])
         .args(["--proposals", "4", "--goal-proposals", "2"])
         .env("RUST_LOG", "warn")
         .output()
@@ -273,6 +275,9 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
     )
     .unwrap();
     assert_eq!(ablation["rows"].as_array().unwrap().len(), 1);
+    assert_eq!(ablation["rows"][0]["settings"]["action_candidates"], 4);
+    let ssr = ablation["rows"][0]["actaim"]["ssr"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&ssr), "{ablation}");
     assert_eq!(ablation["observations"], sweep["observations"]);
     let again: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("tune/validation.json")).unwrap())

@@ -274,14 +274,14 @@ fn primitive_proposals(
     model: &LoadedModel,
     prepared: &actaim_trainer::propose::Prepared,
     primitives: &[(Primitive, usize)],
-    top_fraction: f64,
+    settings: &ProposalSettings,
     rng: &mut ChaCha8Rng,
 ) -> Vec<[f32; 10]> {
     let device = model.device();
     let mut out = Vec::new();
     for &(p, n) in primitives {
         if n > 0 {
-            out.extend(model.propose(prepared, &p.code(n as i64, device), top_fraction, rng));
+            out.extend(model.propose(prepared, &p.code(n as i64, device), settings, rng));
         }
     }
     out
@@ -428,7 +428,7 @@ fn evaluate_one(
                 model,
                 prepared,
                 &split,
-                config.where2act_proposal.top_fraction,
+                &config.where2act_proposal,
                 &mut rng,
             ),
         ));
@@ -546,8 +546,8 @@ fn goals(
                 .map_err(|e| Error::Config(format!("goal image: {e}")))?;
             if let Some(z) = model.goal_latent(prepared, &goal_depth) {
                 let z = z.repeat([n as i64, 1]);
-                let top = config.proposal.top_fraction;
-                proposals.push(("actaim", model.propose(prepared, &z, top, &mut rng)));
+                let settings = &config.proposal;
+                proposals.push(("actaim", model.propose(prepared, &z, settings, &mut rng)));
             }
         }
         if let Some((model, prepared)) = where2act {
@@ -563,7 +563,7 @@ fn goals(
                     model,
                     prepared,
                     &[(primitive, n)],
-                    config.where2act_proposal.top_fraction,
+                    &config.where2act_proposal,
                     &mut rng,
                 ),
             ));

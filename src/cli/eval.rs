@@ -99,6 +99,11 @@ pub struct ProposalArgs {
     /// their top-fraction points (1: every drawn latent is kept).
     #[arg(long, default_value_t = ProposalSettings::default().latent_candidates)]
     pub latent_candidates: usize,
+    /// (R, F) candidates per proposal, the best by the model's critic Q
+    /// kept (1: the policy's own); the same for every model, Where2Act's
+    /// included.
+    #[arg(long, default_value_t = ProposalSettings::default().action_candidates)]
+    pub action_candidates: usize,
     /// The top fraction of the Where2Act-style baseline.
     #[arg(long, default_value_t = ProposalSettings::where2act().top_fraction)]
     pub where2act_top_fraction: f64,
@@ -110,12 +115,14 @@ impl ProposalArgs {
             top_fraction: self.top_fraction,
             latent_scale: self.latent_scale,
             latent_candidates: self.latent_candidates,
+            action_candidates: self.action_candidates,
         }
     }
 
     pub fn where2act_settings(&self) -> ProposalSettings {
         ProposalSettings {
             top_fraction: self.where2act_top_fraction,
+            action_candidates: self.action_candidates,
             ..ProposalSettings::where2act()
         }
     }

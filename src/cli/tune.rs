@@ -55,6 +55,11 @@ pub struct TuneArgs {
     /// top fraction; 1: every drawn latent is kept).
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub latent_candidates: Vec<usize>,
+    /// (R, F) candidates per proposal, the best by the critic kept, to try
+    /// (each with every other setting; 1: the policy's own). Where2Act's
+    /// proposals use the row's value too.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub action_candidates: Vec<usize>,
     /// Proposals per observation (Table I).
     #[arg(long, default_value_t = 100)]
     pub proposals: usize,
@@ -215,30 +220,44 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         random,
         rows: earlier.map(|f| f.rows).unwrap_or_default(),
     };
-    let grid = a.latent_candidates.iter().flat_map(|&k| {
-        a.latent_scales
-            .iter()
-            .flat_map(move |&s| a.top_fractions.iter().map(move |&f| (k, s, f)))
-    });
-    for (latent_candidates, latent_scale, top_fraction) in grid {
-        let settings = ProposalSettings {
+    let mut grid = Vec::new();
+    for &action_candidates in &a.action_candidates {
+        for &latent_candidates in &a.latent_candidates {
+            for &latent_scale in &a.latent_scales {
+                for &top_fraction in &a.top_fractions {
+                    grid.push(ProposalSettings {
+                        top_fraction,
+                        latent_scale,
+                        latent_candidates,
+                        action_candidates,
+                    });
+                }
+            }
+        }
+    }
+    for settings in grid {
+        let ProposalSettings {
             top_fraction,
             latent_scale,
             latent_candidates,
-        };
+            action_candidates,
+        } = settings;
         settings.check().map_err(anyhow::Error::msg)?;
         if file.rows.iter().any(|r| r.settings == settings) {
             println!(
                 "top fraction {top_fraction}, latent scale {latent_scale}, \
-                     {latent_candidates} latent candidates: scored already"
+                 {latent_candidates} latent candidates, {action_candidates} action \
+                 candidates: scored already"
             );
             continue;
         }
         let config = EvalConfig {
             proposal: settings,
-            // Where2Act is tuned alike: the row's top fraction.
+            // Where2Act is tuned alike: the row's top fraction and action
+            // candidates.
             where2act_proposal: ProposalSettings {
                 top_fraction,
+                action_candidates,
                 ..ProposalSettings::where2act()
             },
             ..base.clone()
@@ -258,6 +277,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
             top_fraction,
             latent_scale,
             latent_candidates,
+            action_candidates,
             ssr = actaim.ssr,
             ratio = row.ratio,
             "scored"
@@ -266,6 +286,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         file.rows.sort_by(|x, y| {
             let key = |r: &TuneRow| {
                 (
+                    r.settings.action_candidates as f64,
                     r.settings.latent_candidates as f64,
                     r.settings.latent_scale,
                     r.settings.top_fraction,
@@ -295,9 +316,10 @@ fn markdown(file: &TuneFile) -> String {
          Percent; the goal columns are ActAIM's goal model (mode match, then strict) and \
          Where2Act's push / pull (mode match); Where2Act draws with the row's top fraction \
          (the latent scale is ActAIM's only).\n\n\
-         | top fraction | latent scale | latent candidates | ssr | eta | H | ssr / random | \
-         where2act ssr | goal dec | goal inc | strict dec | strict inc | w2a push | w2a pull |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         | top fraction | latent scale | latent candidates | action candidates | ssr | eta | H | \
+         ssr / random | where2act ssr | goal dec | goal inc | strict dec | strict inc | \
+         w2a push | w2a pull |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         file.observations.len(),
         views.join(", "),
         100.0 * file.random.ssr,
@@ -309,10 +331,11 @@ fn markdown(file: &TuneFile) -> String {
             m.get(k).map_or("-".to_string(), |v| format!("{v:.1}"))
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.settings.top_fraction,
             r.settings.latent_scale,
             r.settings.latent_candidates,
+            r.settings.action_candidates,
             100.0 * r.actaim.ssr,
             100.0 * r.actaim.eta,
             100.0 * r.actaim.entropy,

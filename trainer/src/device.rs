@@ -78,23 +78,36 @@ pub const KERNEL_PINS: [&str; 5] = [
 ];
 
 /// The machine, in words: cores, CPU model, its widest x86 vector
-/// extension and any kernel pin in force, e.g. `2 cores, AMD EPYC,
-/// AVX-512, kernels ATEN_CPU_CAPABILITY=avx2`. Training runs record it per
+/// extension and any kernel pin in force, e.g. `2 cores, AMD EPYC
+/// (family 25, model 17), AVX-512, kernels ATEN_CPU_CAPABILITY=avx2`. Training runs record it per
 /// epoch and the evaluation per outcomes file, since the CPU's kernels
 /// decide the weights one seed gives.
 pub fn machine() -> String {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|m| m.trim().to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = cpu_model(&cpuinfo).unwrap_or_else(|| std::env::consts::ARCH.to_string());
     let pins = kernel_pins(|name| std::env::var(name).ok());
     format!("{cores} cores, {model}{}{pins}", vector_width())
+}
+
+/// The first CPU's model name of a `/proc/cpuinfo` text, with its family
+/// and model numbers where given: a VM may name two CPU generations alike
+/// ("AMD EPYC" for a Zen 4 and a Zen 5, family 25 and 26), and their
+/// kernels can train other weights from one seed.
+fn cpu_model(cpuinfo: &str) -> Option<String> {
+    let field = |key: &str| {
+        cpuinfo
+            .lines()
+            .take_while(|l| !l.trim().is_empty())
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == key))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|v| v.trim().to_string())
+    };
+    let name = field("model name")?;
+    Some(match (field("cpu family"), field("model")) {
+        (Some(f), Some(m)) => format!("{name} (family {f}, model {m})"),
+        _ => name,
+    })
 }
 
 /// `, kernels NAME=VALUE ...` for each of [`KERNEL_PINS`] that `lookup`
@@ -154,5 +167,22 @@ mod tests {
         let m = machine();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         assert!(m.starts_with(&format!("{cores} cores, ")), "{m}");
+    }
+
+    #[test]
+    fn the_cpu_is_named_with_its_family_and_model() {
+        let info = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\n\
+                    model\t\t: 17\nmodel name\t: AMD EPYC\nstepping\t: 0\n\n\
+                    processor\t: 1\ncpu family\t: 99\n";
+        assert_eq!(
+            cpu_model(info).as_deref(),
+            Some("AMD EPYC (family 25, model 17)")
+        );
+        // Without the numbers (another architecture): the name alone.
+        assert_eq!(
+            cpu_model("model name : Some CPU\n").as_deref(),
+            Some("Some CPU")
+        );
+        assert_eq!(cpu_model("processor : 0\n"), None);
     }
 }

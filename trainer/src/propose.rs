@@ -14,6 +14,7 @@ use tch::{Device, Kind, Tensor};
 use crate::data::TaskData;
 use crate::model::{Inputs, LATENT_DIM};
 use crate::train::LoadedModel;
+use crate::where2act::Primitive;
 
 /// How proposals are drawn from a trained model: inference settings, chosen
 /// on the validation split (`actaim tune`), never on the test splits.
@@ -38,22 +39,35 @@ pub struct ProposalSettings {
     /// leaves out the modes infeasible in this state.
     #[serde(default = "one")]
     pub latent_candidates: usize,
+    /// (R, F) candidates per proposal, of which the one the critic Q
+    /// scores best is kept (1: the policy's own). The first candidate is
+    /// the policy's; the others perturb it at several spreads (see
+    /// [`ACTION_SPREADS`]) and keep its primitive (F into or out of the
+    /// surface), so the critic refines the action without changing what
+    /// kind of motion the mode asked for. Where2Act's inference does the
+    /// same with its actor and critic. Tried on the validation split, it
+    /// lowered every model's ssr (README, Evaluation): the critic does not
+    /// rank actions well enough, so the default is 1.
+    #[serde(default = "one")]
+    pub action_candidates: usize,
 }
 
 fn one() -> usize {
     1
 }
 
-/// ActAIM's settings: the best validation ssr of `actaim tune` (README,
-/// Evaluation: top fractions 0.01 to 1 and latent scales 0.5 to 1 on 36
-/// validation observations; 0.2 beat 0.05, the earlier default, by 4
-/// points; scales 0.5 and 0.75 tied, and 0.75 kept the higher eta).
+/// ActAIM's settings: the best validation ssr of `actaim tune` on the
+/// PointNet++ model (README, Evaluation: top fractions 0.05 to 1 and
+/// latent scales 0.5 to 1 on all 324 validation observations; 0.4 and the
+/// plain prior beat 0.2 and 0.75, the tri-plane model's choice, by 1.8
+/// points; 0.6 tied, 1 and narrower shares were worse).
 impl Default for ProposalSettings {
     fn default() -> Self {
         Self {
-            top_fraction: 0.2,
-            latent_scale: 0.75,
+            top_fraction: 0.4,
+            latent_scale: 1.0,
             latent_candidates: 1,
+            action_candidates: 1,
         }
     }
 }
@@ -67,6 +81,7 @@ impl ProposalSettings {
             top_fraction: 0.01,
             latent_scale: 1.0,
             latent_candidates: 1,
+            action_candidates: 1,
         }
     }
 
@@ -96,6 +111,12 @@ impl ProposalSettings {
                 self.latent_candidates
             ));
         }
+        if !(1..=256).contains(&self.action_candidates) {
+            return Err(format!(
+                "action candidates must be 1 to 256, got {}",
+                self.action_candidates
+            ));
+        }
         Ok(())
     }
 }
@@ -112,6 +133,13 @@ const CHUNK_ROWS: i64 = 8_192;
 /// of all of them closely enough to tell feasible modes from infeasible
 /// ones, at a quarter or less of the cost of scoring every point.
 const CANDIDATE_POINTS: usize = 256;
+
+/// The standard deviations of the Gaussian noise added to the policy's
+/// unit quaternion and unit F (each then normalised again) for the action
+/// candidates after the first, in turn: from a nudge of a few degrees to
+/// nearly a fresh direction, so that neither a near-miss of the policy nor
+/// an action far from its average is out of reach.
+pub const ACTION_SPREADS: [f32; 4] = [0.1, 0.3, 1.0, 3.0];
 
 /// One observation's tensors and per-point features, computed once.
 pub struct Prepared {
@@ -234,16 +262,18 @@ impl LoadedModel {
     }
 
     /// One proposal per latent row of `z`: a point drawn among the
-    /// `top_fraction` best by Q_p (weighted by Q_p), then the policy's
-    /// (R, F) there. Actions are `(quaternion xyzw, p, F)`; none when no
-    /// point is visible.
+    /// `settings.top_fraction` best by Q_p (weighted by Q_p), then the
+    /// policy's (R, F) there, or the best by Q of
+    /// `settings.action_candidates` around it. Actions are
+    /// `(quaternion xyzw, p, F)`; none when no point is visible.
     pub fn propose<R: Rng + ?Sized>(
         &self,
         prepared: &Prepared,
         z: &Tensor,
-        top_fraction: f64,
+        settings: &ProposalSettings,
         rng: &mut R,
     ) -> Vec<[f32; 10]> {
+        let top_fraction = settings.top_fraction;
         if prepared.is_empty() {
             return Vec::new();
         }
@@ -264,13 +294,68 @@ impl LoadedModel {
             Vec::<Vec<f32>>::try_from(quat.to_device(Device::Cpu)).unwrap_or_default();
         let f: Vec<Vec<f32>> =
             Vec::<Vec<f32>>::try_from(f.to_device(Device::Cpu)).unwrap_or_default();
-        chosen
+        let actions: Vec<[f32; 10]> = chosen
             .iter()
             .zip(quat.iter().zip(&f))
             .map(|(&i, (q, f))| {
                 let p = prepared.cloud[i as usize];
                 [q[0], q[1], q[2], q[3], p[0], p[1], p[2], f[0], f[1], f[2]]
             })
+            .collect();
+        if settings.action_candidates <= 1 {
+            return actions;
+        }
+        self.best_by_critic(prepared, z, &idx, &actions, settings.action_candidates, rng)
+    }
+
+    /// Each of `actions` (the policy's, at the points `idx` under the rows
+    /// of `z`) replaced by the best by Q of `k` candidates: itself and
+    /// `k - 1` perturbations of it that keep its primitive.
+    fn best_by_critic<R: Rng + ?Sized>(
+        &self,
+        prepared: &Prepared,
+        z: &Tensor,
+        idx: &Tensor,
+        actions: &[[f32; 10]],
+        k: usize,
+        rng: &mut R,
+    ) -> Vec<[f32; 10]> {
+        let candidates: Vec<[f32; 10]> = actions
+            .iter()
+            .flat_map(|a| {
+                let mut out = vec![*a];
+                out.extend(
+                    (1..k)
+                        .map(|j| perturbed(a, ACTION_SPREADS[(j - 1) % ACTION_SPREADS.len()], rng)),
+                );
+                out
+            })
+            .collect();
+        let n = actions.len() as i64;
+        let kk = k as i64;
+        let quat: Vec<f32> = candidates.iter().flat_map(|c| c[0..4].to_vec()).collect();
+        let f: Vec<f32> = candidates.iter().flat_map(|c| c[7..10].to_vec()).collect();
+        let device = self.device();
+        let q = tch::no_grad(|| {
+            let vp = prepared
+                .features
+                .index_select(0, idx)
+                .repeat_interleave_self_int(kk, 0, None);
+            let zr = z.repeat_interleave_self_int(kk, 0, None);
+            let quat = Tensor::from_slice(&quat)
+                .view([n * kk, 4])
+                .to_device(device);
+            let f = Tensor::from_slice(&f).view([n * kk, 3]).to_device(device);
+            self.model.q_logit(&vp, &zr, &quat, &f)
+        });
+        let q: Vec<f32> = Vec::<f32>::try_from(q.to_device(Device::Cpu)).unwrap_or_default();
+        if q.len() != candidates.len() {
+            return actions.to_vec();
+        }
+        candidates
+            .chunks(k)
+            .zip(q.chunks(k))
+            .map(|(cands, scores)| cands[first_best(scores)])
             .collect()
     }
 
@@ -290,7 +375,7 @@ impl LoadedModel {
         let drawn = self.prior_latents(n * k, settings.latent_scale, rng);
         if k == 1 || prepared.is_empty() {
             let z = drawn.narrow(0, 0, n as i64);
-            let proposals = self.propose(prepared, &z, settings.top_fraction, rng);
+            let proposals = self.propose(prepared, &z, settings, rng);
             return (z, proposals);
         }
         // Each candidate is weighed on an evenly spaced subset of the
@@ -316,9 +401,41 @@ impl LoadedModel {
         let kept = weighted_without_replacement(&weights, n, rng);
         let idx: Vec<i64> = kept.iter().map(|&i| i as i64).collect();
         let z = drawn.index_select(0, &Tensor::from_slice(&idx).to_device(device));
-        let proposals = self.propose(prepared, &z, settings.top_fraction, rng);
+        let proposals = self.propose(prepared, &z, settings, rng);
         (z, proposals)
     }
+}
+
+/// The index of the first highest of `scores` (ties keep the earliest, the
+/// policy's own action; NaN never wins).
+fn first_best(scores: &[f32]) -> usize {
+    let mut best = 0;
+    for (j, s) in scores.iter().enumerate() {
+        if *s > scores[best] || scores[best].is_nan() {
+            best = j;
+        }
+    }
+    best
+}
+
+/// `a` with Gaussian noise of standard deviation `spread` added to its
+/// unit quaternion and to its unit F, both normalised again, and F turned
+/// back if the noise changed its primitive (into or out of the surface).
+fn perturbed<R: Rng + ?Sized>(a: &[f32; 10], spread: f32, rng: &mut R) -> [f32; 10] {
+    let mut out = *a;
+    for i in [0, 1, 2, 3, 7, 8, 9] {
+        out[i] += spread * standard_normal(rng);
+    }
+    let unit = |v: &mut [f32]| {
+        let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt().max(1e-8);
+        v.iter_mut().for_each(|x| *x /= norm);
+    };
+    unit(&mut out[0..4]);
+    unit(&mut out[7..10]);
+    if Primitive::of_action(&out) != Primitive::of_action(a) {
+        out[7..10].iter_mut().for_each(|x| *x = -*x);
+    }
+    out
 }
 
 /// The first row index of each distinct row of `z` (bit-equal rows are
@@ -483,6 +600,50 @@ mod tests {
             ..ProposalSettings::default()
         };
         assert!(bad.check().unwrap_err().contains("latent candidates"));
+    }
+
+    #[test]
+    fn perturbed_actions_stay_unit_and_keep_their_primitive() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        // Approach +z (identity quaternion); F +z pushes, -z pulls.
+        for f in [[0.0f32, 0.0, 1.0], [0.0, 0.6, -0.8]] {
+            let a = [0.0, 0.0, 0.0, 1.0, 0.1, 0.2, 0.3, f[0], f[1], f[2]];
+            for spread in ACTION_SPREADS {
+                for _ in 0..200 {
+                    let b = perturbed(&a, spread, &mut rng);
+                    assert_eq!(Primitive::of_action(&b), Primitive::of_action(&a));
+                    assert_eq!(b[4..7], a[4..7], "the point stays");
+                    let norm = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
+                    assert!((norm(&b[0..4]) - 1.0).abs() < 1e-5);
+                    assert!((norm(&b[7..10]) - 1.0).abs() < 1e-5);
+                }
+            }
+        }
+        // Small spreads stay near the action, large ones wander off.
+        let a = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        let dot = |b: &[f32; 10]| (b[3] * a[3]).abs();
+        let near = (0..200)
+            .map(|_| dot(&perturbed(&a, 0.1, &mut rng)))
+            .sum::<f32>()
+            / 200.0;
+        let far = (0..200)
+            .map(|_| dot(&perturbed(&a, 3.0, &mut rng)))
+            .sum::<f32>()
+            / 200.0;
+        assert!(near > 0.97 && far < 0.8, "{near} {far}");
+    }
+
+    #[test]
+    fn the_critics_first_best_candidate_is_kept() {
+        assert_eq!(first_best(&[0.2, 0.5, 0.1]), 1);
+        assert_eq!(first_best(&[0.5, 0.5, 0.1]), 0, "ties keep the policy's");
+        assert_eq!(first_best(&[f32::NAN, 0.1]), 1);
+        assert_eq!(first_best(&[0.3, f32::NAN]), 0);
+        let bad = ProposalSettings {
+            action_candidates: 0,
+            ..ProposalSettings::default()
+        };
+        assert!(bad.check().unwrap_err().contains("action candidates"));
     }
 
     #[test]
