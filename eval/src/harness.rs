@@ -52,9 +52,13 @@ pub struct EvalConfig {
     pub sim: SimConfig,
     /// Camera, TSDF, point cloud (the campaign's).
     pub observe: ObserveConfig,
-    /// How ActAIM's (and its ablation's and goal model's) proposals are
-    /// drawn (chosen on the validation split).
+    /// How ActAIM's (and its ablation's) proposals are drawn (chosen on
+    /// the validation split).
     pub proposal: ProposalSettings,
+    /// How the goal model's are (Table II; its own choice on the
+    /// validation split: one goal latent per observation, so only the top
+    /// fraction applies).
+    pub goal_proposal: ProposalSettings,
     /// How the Where2Act-style baseline's are (its own choice on the
     /// validation split; its latents are its primitives' codes, so only
     /// the top fraction applies).
@@ -73,6 +77,7 @@ impl Default for EvalConfig {
             sim: SimConfig::default(),
             observe: ObserveConfig::default(),
             proposal: ProposalSettings::default(),
+            goal_proposal: ProposalSettings::goal(),
             where2act_proposal: ProposalSettings::where2act(),
         }
     }
@@ -320,6 +325,10 @@ pub fn evaluate_on(
     }
     config.proposal.check().map_err(Error::Config)?;
     config
+        .goal_proposal
+        .check()
+        .map_err(|e| Error::Config(format!("goal: {e}")))?;
+    config
         .where2act_proposal
         .check()
         .map_err(|e| Error::Config(format!("where2act: {e}")))?;
@@ -546,7 +555,7 @@ fn goals(
                 .map_err(|e| Error::Config(format!("goal image: {e}")))?;
             if let Some(z) = model.goal_latent(prepared, &goal_depth) {
                 let z = z.repeat([n as i64, 1]);
-                let settings = &config.proposal;
+                let settings = &config.goal_proposal;
                 proposals.push(("actaim", model.propose(prepared, &z, settings, &mut rng)));
             }
         }

@@ -64,6 +64,29 @@ fn zero_proposals_is_refused() {
     assert!(e.to_string().contains("proposals"), "{e}");
 }
 
+/// Every model's proposal settings are checked before any work, and the
+/// message names the model whose settings are bad.
+#[test]
+fn bad_proposal_settings_are_refused_by_name() {
+    use actaim_trainer::propose::ProposalSettings;
+    let bad = ProposalSettings {
+        top_fraction: 0.0,
+        ..ProposalSettings::goal()
+    };
+    let goal = EvalConfig {
+        goal_proposal: bad,
+        ..config(0)
+    };
+    let e = evaluate(&Models::default(), &goal).err().unwrap();
+    assert!(e.to_string().contains("goal: top fraction"), "{e}");
+    let where2act = EvalConfig {
+        where2act_proposal: bad,
+        ..config(0)
+    };
+    let e = evaluate(&Models::default(), &where2act).err().unwrap();
+    assert!(e.to_string().contains("where2act: top fraction"), "{e}");
+}
+
 /// A folder of PartNet-Mobility-style objects: the test set is the folder's
 /// (its state 3 and its held-out object), the objects are loaded from their
 /// URDFs, and random interaction succeeds on them, deterministically.

@@ -107,6 +107,9 @@ pub struct ProposalArgs {
     /// The top fraction of the Where2Act-style baseline.
     #[arg(long, default_value_t = ProposalSettings::where2act().top_fraction)]
     pub where2act_top_fraction: f64,
+    /// The top fraction of ActAIM's goal model (Table II).
+    #[arg(long, default_value_t = ProposalSettings::goal().top_fraction)]
+    pub goal_top_fraction: f64,
 }
 
 impl ProposalArgs {
@@ -116,6 +119,16 @@ impl ProposalArgs {
             latent_scale: self.latent_scale,
             latent_candidates: self.latent_candidates,
             action_candidates: self.action_candidates,
+        }
+    }
+
+    /// The goal model's: its own top fraction; its latent is the goal's,
+    /// so the prior's settings do not apply.
+    pub fn goal_settings(&self) -> ProposalSettings {
+        ProposalSettings {
+            top_fraction: self.goal_top_fraction,
+            action_candidates: self.action_candidates,
+            ..ProposalSettings::goal()
         }
     }
 
@@ -136,6 +149,7 @@ impl EvalArgs {
             goal_proposals: self.goal_proposals,
             seed: self.seed,
             proposal: self.proposal.settings(),
+            goal_proposal: self.proposal.goal_settings(),
             where2act_proposal: self.proposal.where2act_settings(),
             ..EvalConfig::default()
         };

@@ -253,6 +253,13 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         }
         let config = EvalConfig {
             proposal: settings,
+            // The goal model too: its columns are its scores at the row's
+            // top fraction (its own default is chosen from them).
+            goal_proposal: ProposalSettings {
+                top_fraction,
+                action_candidates,
+                ..ProposalSettings::goal()
+            },
             // Where2Act is tuned alike: the row's top fraction and action
             // candidates.
             where2act_proposal: ProposalSettings {
@@ -314,8 +321,8 @@ fn markdown(file: &TuneFile) -> String {
         "Validation split: {} observations of training objects from view(s) {} (the main job \
          collects view 2 only). Random: ssr {:.1}, eta {:.1}, H {:.1}.\n\n\
          Percent; the goal columns are ActAIM's goal model (mode match, then strict) and \
-         Where2Act's push / pull (mode match); Where2Act draws with the row's top fraction \
-         (the latent scale is ActAIM's only).\n\n\
+         Where2Act's push / pull (mode match); the goal model and Where2Act draw with the \
+         row's top fraction (the latent scale is ActAIM's prior's only).\n\n\
          | top fraction | latent scale | latent candidates | action candidates | ssr | eta | H | \
          ssr / random | where2act ssr | goal dec | goal inc | strict dec | strict inc | \
          w2a push | w2a pull |\n\

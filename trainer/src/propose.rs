@@ -52,6 +52,9 @@ pub struct ProposalSettings {
     pub action_candidates: usize,
 }
 
+/// The goal model's top fraction ([`ProposalSettings::goal`]).
+pub const GOAL_TOP_FRACTION: f64 = 0.01;
+
 fn one() -> usize {
     1
 }
@@ -79,6 +82,19 @@ impl ProposalSettings {
     pub fn where2act() -> Self {
         Self {
             top_fraction: 0.01,
+            latent_scale: 1.0,
+            latent_candidates: 1,
+            action_candidates: 1,
+        }
+    }
+
+    /// The goal model's settings (Table II): its latent is the goal's own,
+    /// one z for all of an observation's proposals, so only the top
+    /// fraction applies; chosen on the validation split by its mean goal
+    /// success over both tasks (README, Evaluation).
+    pub fn goal() -> Self {
+        Self {
+            top_fraction: GOAL_TOP_FRACTION,
             latent_scale: 1.0,
             latent_candidates: 1,
             action_candidates: 1,
