@@ -52,9 +52,6 @@ pub struct ProposalSettings {
     pub action_candidates: usize,
 }
 
-/// The goal model's top fraction ([`ProposalSettings::goal`]).
-pub const GOAL_TOP_FRACTION: f64 = 0.01;
-
 fn one() -> usize {
     1
 }
@@ -90,11 +87,13 @@ impl ProposalSettings {
 
     /// The goal model's settings (Table II): its latent is the goal's own,
     /// one z for all of an observation's proposals, so only the top
-    /// fraction applies; chosen on the validation split by its mean goal
-    /// success over both tasks (README, Evaluation).
+    /// fraction applies. ActAIM's top fraction: on the validation split
+    /// the goal model's mean success over both tasks ties between 0.01
+    /// and 0.4 (0.01 reaches more increase goals, 0.4 more decrease ones;
+    /// README, Evaluation), so it has no value of its own by default.
     pub fn goal() -> Self {
         Self {
-            top_fraction: GOAL_TOP_FRACTION,
+            top_fraction: Self::default().top_fraction,
             latent_scale: 1.0,
             latent_candidates: 1,
             action_candidates: 1,
