@@ -42,11 +42,8 @@ pub struct RunArgs {
     ae_epochs: u32,
     /// Epochs of ActAIM, its PointNet++ ablation and the Where2Act-style
     /// baseline: one flag, so that the three compared models train on the
-    /// same budget (the same samples, batch size and learning rate). One
-    /// pass over the main job's 64 actions per task and round: the
-    /// presentations of two passes over 32, with twice the distinct
-    /// interactions (README, Training).
-    #[arg(long, default_value_t = 1)]
+    /// same budget (the same samples, batch size and learning rate).
+    #[arg(long, default_value_t = 2)]
     epochs: u32,
     /// The last of those epochs, over which their learning rate falls
     /// linearly towards zero (0: constant; the same for the three).
