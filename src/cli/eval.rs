@@ -125,19 +125,11 @@ impl ProposalArgs {
     /// The goal model's: its own top fraction; its latent is the goal's,
     /// so the prior's settings do not apply.
     pub fn goal_settings(&self) -> ProposalSettings {
-        ProposalSettings {
-            top_fraction: self.goal_top_fraction,
-            action_candidates: self.action_candidates,
-            ..ProposalSettings::goal()
-        }
+        ProposalSettings::goal().drawing(self.goal_top_fraction, self.action_candidates)
     }
 
     pub fn where2act_settings(&self) -> ProposalSettings {
-        ProposalSettings {
-            top_fraction: self.where2act_top_fraction,
-            action_candidates: self.action_candidates,
-            ..ProposalSettings::where2act()
-        }
+        ProposalSettings::where2act().drawing(self.where2act_top_fraction, self.action_candidates)
     }
 }
 

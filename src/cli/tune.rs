@@ -255,18 +255,11 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
             proposal: settings,
             // The goal model too: its columns are its scores at the row's
             // top fraction (its own default is chosen from them).
-            goal_proposal: ProposalSettings {
-                top_fraction,
-                action_candidates,
-                ..ProposalSettings::goal()
-            },
+            goal_proposal: ProposalSettings::goal().drawing(top_fraction, action_candidates),
             // Where2Act is tuned alike: the row's top fraction and action
             // candidates.
-            where2act_proposal: ProposalSettings {
-                top_fraction,
-                action_candidates,
-                ..ProposalSettings::where2act()
-            },
+            where2act_proposal: ProposalSettings::where2act()
+                .drawing(top_fraction, action_candidates),
             ..base.clone()
         };
         let results = evaluate_on(&models, &config, &file.observations)?;

@@ -85,6 +85,17 @@ impl ProposalSettings {
         }
     }
 
+    /// These settings with another top fraction and action candidates:
+    /// the two that apply to every model, whose latents are fixed (the
+    /// goal model's, Where2Act's) or not.
+    pub fn drawing(self, top_fraction: f64, action_candidates: usize) -> Self {
+        Self {
+            top_fraction,
+            action_candidates,
+            ..self
+        }
+    }
+
     /// The goal model's settings (Table II): its latent is the goal's own,
     /// one z for all of an observation's proposals, so only the top
     /// fraction applies. ActAIM's top fraction: on the validation split
