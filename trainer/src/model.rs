@@ -123,7 +123,17 @@ impl ModeSelector {
         }
     }
 
-    /// (z, KL, reconstruction) for codes `[B, code]` before and after.
+    /// (the heads' z, KL, reconstruction) for codes `[B, code]` before and
+    /// after.
+    ///
+    /// The heads see the posterior's mean; only the CVAE's own decoder sees
+    /// a sample (in training). Its KL keeps the posterior near N(0, I), so
+    /// most of a sample's 64 dimensions are unit noise. Fed to the heads,
+    /// that noise drowned them: after the main job's two epochs Q's BCE was
+    /// 0.653 against a label entropy of 0.677 (a critic at chance), and on
+    /// the validation split ActAIM reached 42.2 % ssr. With the mean, Q's
+    /// BCE is 0.590, the held-out tasks' loss falls in the second epoch
+    /// instead of rising, and validation ssr is 49.9 % (README, Training).
     pub fn encode(&self, e0: &Tensor, e1: &Tensor, train: bool) -> (Tensor, Tensor, Tensor) {
         let stats = self.posterior.forward(&Tensor::cat(&[e0, e1], 1));
         let mu = stats.narrow(1, 0, LATENT_DIM);
@@ -144,7 +154,7 @@ impl ModeSelector {
             .mse_loss(e1, tch::Reduction::None)
             .sum_dim_intlist([1i64].as_slice(), false, Kind::Float)
             .mean(Kind::Float);
-        (z, kl, recon)
+        (mu, kl, recon)
     }
 }
 

@@ -57,15 +57,18 @@ fn one() -> usize {
 }
 
 /// ActAIM's settings: the best validation ssr of `actaim tune` on the
-/// PointNet++ model (README, Evaluation: top fractions 0.05 to 1 and
-/// latent scales 0.5 to 1 on all 324 validation observations; 0.4 and the
-/// plain prior beat 0.2 and 0.75, the tri-plane model's choice, by 1.8
-/// points; 0.6 tied, 1 and narrower shares were worse).
+/// PointNet++ model (README, Evaluation, on all 324 validation
+/// observations). The top fraction 0.4: top fractions 0.05 to 1 were
+/// swept; 0.6 tied, 1 and narrower shares were worse. The latent scale
+/// 0.1: since the heads train on the posterior's mean (`model.rs`), whose
+/// spread is far below the prior's, draws near the prior's centre are the
+/// latents they know (scales 1 / 0.5 / 0.25 / 0.1 at top fraction 0.4:
+/// 43.7 / 47.9 / 49.9 / 50.9 % ssr).
 impl Default for ProposalSettings {
     fn default() -> Self {
         Self {
             top_fraction: 0.4,
-            latent_scale: 1.0,
+            latent_scale: 0.1,
             latent_candidates: 1,
             action_candidates: 1,
         }
