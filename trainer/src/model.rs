@@ -133,7 +133,8 @@ impl ModeSelector {
     /// 0.653 against a label entropy of 0.677 (a critic at chance), and on
     /// the validation split ActAIM reached 42.2 % ssr. With the mean, Q's
     /// BCE is 0.590, the held-out tasks' loss falls in the second epoch
-    /// instead of rising, and validation ssr is 49.9 % (README, Training).
+    /// instead of rising, and validation ssr is 50.9 % at the latent scale
+    /// 0.1 that suits the means (README, Training).
     pub fn encode(&self, e0: &Tensor, e1: &Tensor, train: bool) -> (Tensor, Tensor, Tensor) {
         let stats = self.posterior.forward(&Tensor::cat(&[e0, e1], 1));
         let mu = stats.narrow(1, 0, LATENT_DIM);
