@@ -231,12 +231,14 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
 
     // The validation sweep of the inference settings, with prior latents
     // resampled by their own Q_p (3 candidates per kept latent) beside
-    // the plain prior: both rows scored and recorded.
+    // the plain prior, each with and without the goal region: every row
+    // scored and recorded.
     let o = Command::new(BIN)
         .args(["tune", "--run"])
         .arg(&out)
         .args(["--per-category", "1", "--top-fractions", "0.2"])
         .args(["--latent-scales", "0.75", "--latent-candidates", "1,3"])
+        .args(["--goal-regions", "0,0.02"])
         .args(["--proposals", "4", "--goal-proposals", "2"])
         .env("RUST_LOG", "warn")
         .output()
@@ -251,7 +253,18 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
         .iter()
         .map(|r| r["settings"]["latent_candidates"].as_u64().unwrap())
         .collect();
-    assert_eq!(candidates, vec![1, 3]);
+    assert_eq!(candidates, vec![1, 1, 3, 3]);
+    let regions: Vec<f64> = sweep["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["goal_region_m"].as_f64().unwrap())
+        .collect();
+    let expected = [0.0, 0.02, 0.0, 0.02];
+    assert_eq!(regions.len(), expected.len(), "{regions:?}");
+    for (got, want) in regions.iter().zip(expected) {
+        assert!((got - want).abs() < 1e-6, "{regions:?}");
+    }
     for r in sweep["rows"].as_array().unwrap() {
         let ssr = r["actaim"]["ssr"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&ssr), "{r}");

@@ -63,6 +63,27 @@ pub struct EvalConfig {
     /// validation split; its latents are its primitives' codes, so only
     /// the top fraction applies).
     pub where2act_proposal: ProposalSettings,
+    /// The goal region (Table II, ActAIM's goal model): its proposals'
+    /// points are drawn from the visible points whose surface the goal
+    /// image shows moved by more than this (m), seen from the same camera
+    /// (see [`changed_points`]); 0: from every visible point. Outcomes
+    /// files from before it was there read as 0, which they were.
+    #[serde(default = "no_goal_region")]
+    pub goal_region_m: f32,
+    /// The goal region for the Where2Act-style baseline's goal proposals
+    /// too (off by default: the paper's baseline sees no goal; `actaim
+    /// tune --where2act-goal-region` measures what it would gain).
+    #[serde(default)]
+    pub where2act_goal_region: bool,
+}
+
+/// The default goal region: the best mean goal success of `actaim tune`
+/// on the validation split over 0 / 0.01 / 0.02 / 0.05 (README,
+/// Evaluation).
+pub const GOAL_REGION_M: f32 = 0.02;
+
+fn no_goal_region() -> f32 {
+    0.0
 }
 
 impl Default for EvalConfig {
@@ -79,6 +100,8 @@ impl Default for EvalConfig {
             proposal: ProposalSettings::default(),
             goal_proposal: ProposalSettings::goal(),
             where2act_proposal: ProposalSettings::where2act(),
+            goal_region_m: GOAL_REGION_M,
+            where2act_goal_region: false,
         }
     }
 }
@@ -517,6 +540,42 @@ fn goal_for(
     Some((mode, fractions))
 }
 
+/// Fewer changed points than this: the goal region is ignored (the goal
+/// barely shows, or only at the object's silhouette).
+const MIN_REGION_POINTS: usize = 10;
+
+/// The visible points (indices into `cloud`) whose surface the goal image
+/// no longer shows where they are: seen from the same camera, the goal's
+/// depth at their pixel differs from their own by more than `min_m`, or
+/// the goal sees nothing there. From the two observations only (no joint
+/// state): the part that must move, where the goal's latent alone leaves
+/// the model moving another part on a quarter of its proposals
+/// (`scripts/goal-failures`).
+pub fn changed_points(
+    cloud: &[[f32; 3]],
+    camera: &actaim_camera::Camera,
+    goal: &actaim_camera::DepthImage,
+    min_m: f32,
+) -> Vec<usize> {
+    cloud
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| {
+            let Some((u, v, depth)) = camera.project(glam::Vec3::from_array(**p)) else {
+                return false;
+            };
+            let Some((u, v)) = camera.pixel_of(u, v) else {
+                return false;
+            };
+            match goal.depth_at(u, v) {
+                Some(d) if d > 0.0 => (d - depth).abs() > min_m,
+                _ => true,
+            }
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
 fn goals(
     models: &Models,
     where2act: Option<&(&LoadedModel, actaim_trainer::propose::Prepared)>,
@@ -547,16 +606,27 @@ fn goals(
         let goal_change = (fractions[mode.dof] - o.fractions[mode.dof]).abs();
         let start = std::time::Instant::now();
         let mut proposals: Vec<(&str, Vec<[f32; 10]>)> = Vec::new();
+        let goal_scene = Scene::with_fractions(&o.model, &fractions, &config.sim)?;
+        let (camera, goal_image) =
+            render_view(&goal_scene, &o.framing, o.view, &config.observe, false)?;
+        // The candidate points of a method's goal proposals: those whose
+        // surface the goal image shows moved, where the goal region is on.
+        let in_region = |prepared: &actaim_trainer::propose::Prepared| {
+            let m = config.goal_region_m;
+            (m > 0.0)
+                .then(|| changed_points(&prepared.cloud, &camera, &goal_image, m))
+                .filter(|keep| keep.len() >= MIN_REGION_POINTS)
+                .map(|keep| prepared.subset(&keep))
+        };
         if let Some((model, input, prepared)) = &goal_model {
-            let goal_scene = Scene::with_fractions(&o.model, &fractions, &config.sim)?;
-            let (_, goal_depth) =
-                render_view(&goal_scene, &o.framing, o.view, &config.observe, false)?;
-            let goal_depth = preprocess(&goal_depth, input)
+            let goal_depth = preprocess(&goal_image, input)
                 .map_err(|e| Error::Config(format!("goal image: {e}")))?;
             if let Some(z) = model.goal_latent(prepared, &goal_depth) {
                 let z = z.repeat([n as i64, 1]);
                 let settings = &config.goal_proposal;
-                proposals.push(("actaim", model.propose(prepared, &z, settings, &mut rng)));
+                let region = in_region(prepared);
+                let points = region.as_ref().unwrap_or(prepared);
+                proposals.push(("actaim", model.propose(points, &z, settings, &mut rng)));
             }
         }
         if let Some((model, prepared)) = where2act {
@@ -566,11 +636,16 @@ fn goals(
                 GoalTask::DecDof => Primitive::Push,
                 GoalTask::IncDof => Primitive::Pull,
             };
+            let region = if config.where2act_goal_region {
+                in_region(prepared)
+            } else {
+                None
+            };
             proposals.push((
                 "where2act",
                 primitive_proposals(
                     model,
-                    prepared,
+                    region.as_ref().unwrap_or(prepared),
                     &[(primitive, n)],
                     &config.where2act_proposal,
                     &mut rng,
@@ -598,4 +673,80 @@ fn goals(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    /// The current observation of storage_furniture_0 (three drawers) and,
+    /// per drawer, the points the goal region keeps when only that drawer
+    /// moves 30 % of its range.
+    fn regions() -> (usize, Vec<usize>, Vec<Vec<usize>>) {
+        let config = EvalConfig::default();
+        let key = ObservationKey {
+            split: actaim_objects::Split::UnseenStates,
+            category: actaim_objects::CategoryName::new("storage_furniture"),
+            object: "storage_furniture_0".into(),
+            instance: 0,
+            state: 1,
+            view: 2,
+        };
+        let o = observe_key(&key, &config).unwrap();
+        let cloud: Vec<[f32; 3]> = o
+            .observation
+            .cloud
+            .points_world
+            .iter()
+            .map(|p| p.to_array())
+            .collect();
+        let region_for = |fractions: &[f32]| {
+            let scene = Scene::with_fractions(&o.model, fractions, &config.sim).unwrap();
+            let (camera, image) =
+                render_view(&scene, &o.framing, o.view, &config.observe, false).unwrap();
+            changed_points(&cloud, &camera, &image, GOAL_REGION_M)
+        };
+        let unchanged = region_for(&o.fractions);
+        let moved = (0..o.fractions.len())
+            .map(|d| {
+                let mut f = o.fractions.clone();
+                f[d] = if f[d] < 0.5 { f[d] + 0.3 } else { f[d] - 0.3 };
+                region_for(&f)
+            })
+            .collect();
+        (cloud.len(), unchanged, moved)
+    }
+
+    #[test]
+    fn the_goal_region_is_the_part_that_moves_and_only_it() {
+        let (points, unchanged, moved) = regions();
+        assert!(points > 100, "{points} visible points");
+        assert!(
+            unchanged.is_empty(),
+            "{} points changed with no goal",
+            unchanged.len()
+        );
+        assert_eq!(moved.len(), 3);
+        for (d, r) in moved.iter().enumerate() {
+            assert!(
+                r.len() >= MIN_REGION_POINTS,
+                "drawer {d}: {} points",
+                r.len()
+            );
+            assert!(r.len() < points / 2, "drawer {d}: {} of {points}", r.len());
+        }
+        // Each drawer's region is its own: two drawers share few points.
+        for a in 0..3 {
+            for b in a + 1..3 {
+                let shared = moved[a].iter().filter(|i| moved[b].contains(i)).count();
+                let smaller = moved[a].len().min(moved[b].len());
+                assert!(
+                    shared * 5 < smaller,
+                    "drawers {a} and {b} share {shared} of {smaller}"
+                );
+            }
+        }
+    }
 }

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use actaim_coordinator::CampaignConfig;
-use actaim_eval::harness::{EvalConfig, EvalResults, Models, evaluate};
+use actaim_eval::harness::{EvalConfig, EvalResults, GOAL_REGION_M, Models, evaluate};
 use actaim_eval::report::{ModelInfo, ReportInputs, write_report};
 use actaim_objects::folder::FolderSelection;
 use actaim_trainer::device::DeviceChoice;
@@ -110,6 +110,11 @@ pub struct ProposalArgs {
     /// The top fraction of ActAIM's goal model (Table II).
     #[arg(long, default_value_t = ProposalSettings::goal().top_fraction)]
     pub goal_top_fraction: f64,
+    /// The goal model's proposals draw their points from the visible
+    /// points whose surface the goal image shows moved by more than this
+    /// many metres (0: from all of them).
+    #[arg(long, default_value_t = GOAL_REGION_M)]
+    pub goal_region_m: f32,
 }
 
 impl ProposalArgs {
@@ -143,6 +148,7 @@ impl EvalArgs {
             proposal: self.proposal.settings(),
             goal_proposal: self.proposal.goal_settings(),
             where2act_proposal: self.proposal.where2act_settings(),
+            goal_region_m: self.proposal.goal_region_m,
             ..EvalConfig::default()
         };
         c.selection.views = self.views.clone();

@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use actaim_eval::harness::{EvalConfig, Models, evaluate_on};
+use actaim_eval::harness::{EvalConfig, GOAL_REGION_M, Models, evaluate_on};
 use actaim_eval::metrics::{Metrics, goal_success_rate, table1};
 use actaim_eval::outcome::{GoalOutcomes, GoalTask, ObservationKey};
 use actaim_eval::testset::{TestSelection, test_observations};
@@ -60,6 +60,14 @@ pub struct TuneArgs {
     /// proposals use the row's value too.
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub action_candidates: Vec<usize>,
+    /// Goal regions (m) of the goal model to try (each with every other
+    /// setting; 0: off; see `actaim eval --goal-region-m`).
+    #[arg(long, value_delimiter = ',', default_values_t = [GOAL_REGION_M])]
+    pub goal_regions: Vec<f32>,
+    /// Give the Where2Act-style baseline's goal proposals the goal region
+    /// too (what it would gain from the goal image it does not see).
+    #[arg(long)]
+    pub where2act_goal_region: bool,
     /// Proposals per observation (Table I).
     #[arg(long, default_value_t = 100)]
     pub proposals: usize,
@@ -76,6 +84,13 @@ pub struct TuneArgs {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TuneRow {
     pub settings: ProposalSettings,
+    /// The goal model's goal region (m; 0: none, as in rows from before
+    /// it was there).
+    #[serde(default)]
+    pub goal_region_m: f32,
+    /// Whether Where2Act's goal proposals had it too.
+    #[serde(default)]
+    pub where2act_goal_region: bool,
     /// ActAIM's Table I averages (feasible modes).
     pub actaim: Metrics,
     /// ActAIM's ssr over random's.
@@ -225,17 +240,25 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         for &latent_candidates in &a.latent_candidates {
             for &latent_scale in &a.latent_scales {
                 for &top_fraction in &a.top_fractions {
-                    grid.push(ProposalSettings {
-                        top_fraction,
-                        latent_scale,
-                        latent_candidates,
-                        action_candidates,
-                    });
+                    for &goal_region_m in &a.goal_regions {
+                        let settings = ProposalSettings {
+                            top_fraction,
+                            latent_scale,
+                            latent_candidates,
+                            action_candidates,
+                        };
+                        grid.push((settings, goal_region_m));
+                    }
                 }
             }
         }
     }
-    for settings in grid {
+    let where2act_goal_region = a.where2act_goal_region;
+    for (settings, goal_region_m) in grid {
+        anyhow::ensure!(
+            goal_region_m.is_finite() && goal_region_m >= 0.0,
+            "goal region {goal_region_m}: must be a finite number of metres >= 0"
+        );
         let ProposalSettings {
             top_fraction,
             latent_scale,
@@ -243,11 +266,15 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
             action_candidates,
         } = settings;
         settings.check().map_err(anyhow::Error::msg)?;
-        if file.rows.iter().any(|r| r.settings == settings) {
+        if file.rows.iter().any(|r| {
+            r.settings == settings
+                && r.goal_region_m == goal_region_m
+                && r.where2act_goal_region == where2act_goal_region
+        }) {
             println!(
                 "top fraction {top_fraction}, latent scale {latent_scale}, \
                  {latent_candidates} latent candidates, {action_candidates} action \
-                 candidates: scored already"
+                 candidates, goal region {goal_region_m} m: scored already"
             );
             continue;
         }
@@ -260,12 +287,16 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
             // candidates.
             where2act_proposal: ProposalSettings::where2act()
                 .drawing(top_fraction, action_candidates),
+            goal_region_m,
+            where2act_goal_region,
             ..base.clone()
         };
         let results = evaluate_on(&models, &config, &file.observations)?;
         let actaim = average(&results.table1, "actaim").unwrap_or_default();
         let row = TuneRow {
             settings,
+            goal_region_m,
+            where2act_goal_region,
             actaim,
             ratio: actaim.ssr / random.ssr.max(1e-9),
             where2act: average(&results.table1, "where2act"),
@@ -290,6 +321,8 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
                     r.settings.latent_candidates as f64,
                     r.settings.latent_scale,
                     r.settings.top_fraction,
+                    f64::from(r.goal_region_m),
+                    f64::from(u8::from(r.where2act_goal_region)),
                 )
             };
             key(x)
@@ -316,10 +349,10 @@ fn markdown(file: &TuneFile) -> String {
          Percent; the goal columns are ActAIM's goal model (mode match, then strict) and \
          Where2Act's push / pull (mode match); the goal model and Where2Act draw with the \
          row's top fraction (the latent scale is ActAIM's prior's only).\n\n\
-         | top fraction | latent scale | latent candidates | action candidates | ssr | eta | H | \
-         ssr / random | where2act ssr | goal dec | goal inc | strict dec | strict inc | \
-         w2a push | w2a pull |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         | top fraction | latent scale | latent candidates | action candidates | goal region (m) | \
+         ssr | eta | H | ssr / random | where2act ssr | goal dec | goal inc | strict dec | \
+         strict inc | w2a push | w2a pull |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         file.observations.len(),
         views.join(", "),
         100.0 * file.random.ssr,
@@ -331,11 +364,13 @@ fn markdown(file: &TuneFile) -> String {
             m.get(k).map_or("-".to_string(), |v| format!("{v:.1}"))
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.settings.top_fraction,
             r.settings.latent_scale,
             r.settings.latent_candidates,
             r.settings.action_candidates,
+            r.goal_region_m,
+            if r.where2act_goal_region { " (Where2Act's too)" } else { "" },
             100.0 * r.actaim.ssr,
             100.0 * r.actaim.eta,
             100.0 * r.actaim.entropy,
@@ -370,6 +405,8 @@ mod tests {
     fn a_run_without_goal_or_where2act_models_shows_dashes_not_zeros() {
         let row = TuneRow {
             settings: ProposalSettings::default(),
+            goal_region_m: 0.0,
+            where2act_goal_region: false,
             actaim: Metrics::default(),
             ratio: 1.0,
             where2act: None,

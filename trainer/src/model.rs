@@ -253,6 +253,22 @@ impl Inputs {
         }
     }
 
+    /// The same tensors, shared (libtorch's shallow copies).
+    pub fn shallow_clone(&self) -> Self {
+        Self {
+            tasks: self.tasks.clone(),
+            tsdf: self.tsdf.shallow_clone(),
+            origin: self.origin.shallow_clone(),
+            voxel: self.voxel.shallow_clone(),
+            resolution: self.resolution,
+            depth_before: self.depth_before.shallow_clone(),
+            task_index: self.task_index.shallow_clone(),
+            depth_after: self.depth_after.shallow_clone(),
+            actions: self.actions.shallow_clone(),
+            labels: self.labels.shallow_clone(),
+        }
+    }
+
     /// Tensors for a batch.
     pub fn of_batch(batch: &Batch, device: Device) -> Self {
         let mut inputs = Self::of_tasks(batch.tasks.clone(), device);

@@ -191,6 +191,20 @@ impl Prepared {
     pub fn is_empty(&self) -> bool {
         self.cloud.is_empty()
     }
+
+    /// The observation with only the visible points `keep` (indices into
+    /// [`Prepared::cloud`]) as candidate contact points; their features
+    /// are the ones computed for the whole observation.
+    pub fn subset(&self, keep: &[usize]) -> Prepared {
+        let idx: Vec<i64> = keep.iter().map(|&i| i as i64).collect();
+        let idx = Tensor::from_slice(&idx).to_device(self.points.device());
+        Prepared {
+            inputs: self.inputs.shallow_clone(),
+            points: self.points.index_select(0, &idx),
+            features: self.features.index_select(0, &idx),
+            cloud: keep.iter().map(|&i| self.cloud[i]).collect(),
+        }
+    }
 }
 
 impl LoadedModel {
