@@ -355,6 +355,12 @@ pub fn evaluate_on(
         .where2act_proposal
         .check()
         .map_err(|e| Error::Config(format!("where2act: {e}")))?;
+    let region = config.goal_region_m;
+    if !(region.is_finite() && region >= 0.0) {
+        return Err(Error::Config(format!(
+            "goal region {region}: must be a finite number of metres >= 0 (0: off)"
+        )));
+    }
     let heat_every = keys
         .len()
         .checked_div(config.heatmaps)

@@ -85,6 +85,14 @@ fn bad_proposal_settings_are_refused_by_name() {
     };
     let e = evaluate(&Models::default(), &where2act).err().unwrap();
     assert!(e.to_string().contains("where2act: top fraction"), "{e}");
+    for region in [-0.01, f32::NAN] {
+        let c = EvalConfig {
+            goal_region_m: region,
+            ..config(0)
+        };
+        let e = evaluate(&Models::default(), &c).err().unwrap();
+        assert!(e.to_string().contains("goal region"), "{e}");
+    }
 }
 
 /// A folder of PartNet-Mobility-style objects: the test set is the folder's

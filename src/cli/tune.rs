@@ -255,10 +255,6 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
     }
     let where2act_goal_region = a.where2act_goal_region;
     for (settings, goal_region_m) in grid {
-        anyhow::ensure!(
-            goal_region_m.is_finite() && goal_region_m >= 0.0,
-            "goal region {goal_region_m}: must be a finite number of metres >= 0"
-        );
         let ProposalSettings {
             top_fraction,
             latent_scale,

@@ -86,16 +86,11 @@ pub fn with_negatives(inputs: &Inputs, e0: &Tensor, e1: &Tensor) -> (Inputs, Ten
         0,
     );
     let aug = Inputs {
-        tasks: inputs.tasks.clone(),
-        tsdf: inputs.tsdf.shallow_clone(),
-        origin: inputs.origin.shallow_clone(),
-        voxel: inputs.voxel.shallow_clone(),
-        resolution: inputs.resolution,
-        depth_before: inputs.depth_before.shallow_clone(),
         task_index: inputs.task_index.index_select(0, &idx),
         depth_after: inputs.depth_after.index_select(0, &goal_idx),
         actions: inputs.actions.index_select(0, &idx),
         labels,
+        ..inputs.shallow_clone()
     };
     (aug, e0.index_select(0, &idx), e1.index_select(0, &goal_idx))
 }
