@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use tch::Tensor;
 
 use crate::error::{Error, Result};
+use crate::goal_image::{MIN_REGION_POINTS, changed_points};
 use crate::outcome::{
     GoalMotion, GoalOutcomes, GoalTask, ObservationKey, ObservationOutcomes, PointScores,
     TEST_SPLITS,
@@ -103,6 +104,39 @@ impl Default for EvalConfig {
             goal_region_m: GOAL_REGION_M,
             where2act_goal_region: false,
         }
+    }
+}
+
+impl EvalConfig {
+    /// How each method's proposals are drawn, one line per method, for
+    /// the report.
+    pub fn proposal_lines(&self) -> Vec<String> {
+        let p = &self.proposal;
+        let region = |on: bool| {
+            if on && self.goal_region_m > 0.0 {
+                format!(", goal region {} m", self.goal_region_m)
+            } else {
+                String::new()
+            }
+        };
+        vec![
+            format!(
+                "ActAIM proposals: top fraction {}, latent scale {}, latent candidates {}, \
+                 action candidates {}",
+                p.top_fraction, p.latent_scale, p.latent_candidates, p.action_candidates
+            ),
+            format!(
+                "goal model (Table II): {} proposals per goal, top fraction {}{}",
+                self.goal_proposals,
+                self.goal_proposal.top_fraction,
+                region(true)
+            ),
+            format!(
+                "Where2Act-style baseline: top fraction {}{}",
+                self.where2act_proposal.top_fraction,
+                region(self.where2act_goal_region)
+            ),
+        ]
     }
 }
 
@@ -544,42 +578,6 @@ fn goal_for(
         Direction::Decrease => (*f - step).max(0.0),
     };
     Some((mode, fractions))
-}
-
-/// Fewer changed points than this: the goal region is ignored (the goal
-/// barely shows, or only at the object's silhouette).
-const MIN_REGION_POINTS: usize = 10;
-
-/// The visible points (indices into `cloud`) whose surface the goal image
-/// no longer shows where they are: seen from the same camera, the goal's
-/// depth at their pixel differs from their own by more than `min_m`, or
-/// the goal sees nothing there. From the two observations only (no joint
-/// state): the part that must move, where the goal's latent alone leaves
-/// the model moving another part on a quarter of its proposals
-/// (`scripts/goal-failures`).
-pub fn changed_points(
-    cloud: &[[f32; 3]],
-    camera: &actaim_camera::Camera,
-    goal: &actaim_camera::DepthImage,
-    min_m: f32,
-) -> Vec<usize> {
-    cloud
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| {
-            let Some((u, v, depth)) = camera.project(glam::Vec3::from_array(**p)) else {
-                return false;
-            };
-            let Some((u, v)) = camera.pixel_of(u, v) else {
-                return false;
-            };
-            match goal.depth_at(u, v) {
-                Some(d) if d > 0.0 => (d - depth).abs() > min_m,
-                _ => true,
-            }
-        })
-        .map(|(i, _)| i)
-        .collect()
 }
 
 fn goals(

@@ -9,6 +9,7 @@
 //! # Layout
 //! - [`testset`]: the test splits' observations.
 //! - [`harness`]: proposals of every method, executed in simulation.
+//! - [`goal_image`]: what a goal image shows changed, and which way.
 //! - [`outcome`]: what the harness records per observation and method.
 //! - [`metrics`]: ssr, eta, H and the tables, from outcomes alone.
 //! - [`summary`]: every average with its bootstrap interval, under both
@@ -19,6 +20,7 @@
 
 pub mod collection;
 pub mod error;
+pub mod goal_image;
 pub mod harness;
 pub mod metrics;
 pub mod outcome;

@@ -125,6 +125,7 @@ fn inputs(curves_dir: &std::path::Path) -> ReportInputs {
         models: Vec::new(),
         proposals: 8,
         seed: 7,
+        proposal_settings: actaim_eval::harness::EvalConfig::default().proposal_lines(),
     }
 }
 
@@ -213,6 +214,8 @@ fn writes_metrics_report_and_figures() {
         "figures/table1_unseen_states.png",
         "modes_adaptive.png: no successful interactions",
         "missing (",
+        "- ActAIM proposals: top fraction 0.4, latent scale 0.1",
+        "- goal model (Table II): 100 proposals per goal, top fraction 0.4, goal region 0.02 m",
         "**",
     ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");

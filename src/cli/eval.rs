@@ -365,6 +365,7 @@ pub fn report(a: &ReportArgs) -> anyhow::Result<PathBuf> {
         models: model_infos(&layout, &outcomes.checkpoints),
         proposals: outcomes.config.proposals,
         seed: outcomes.config.seed,
+        proposal_settings: outcomes.config.proposal_lines(),
     };
     let files = write_report(&a.run, &inputs)?;
     println!(

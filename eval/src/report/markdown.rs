@@ -33,6 +33,9 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
     let _ = writeln!(md, "## How it was made\n");
     let _ = writeln!(md, "- proposals per observation: {}", inputs.proposals);
     let _ = writeln!(md, "- seed: {}", inputs.seed);
+    for line in &inputs.proposal_settings {
+        let _ = writeln!(md, "- {line}");
+    }
     if !inputs.machine.is_empty() {
         let _ = writeln!(md, "- machine: {}", inputs.machine);
     }

@@ -55,6 +55,9 @@ pub struct ReportInputs {
     pub proposals: usize,
     /// The evaluation's seed.
     pub seed: u64,
+    /// How each method's proposals were drawn, one line each (report.md
+    /// only; see [`crate::harness::EvalConfig::proposal_lines`]).
+    pub proposal_settings: Vec<String>,
 }
 
 /// A trained model, as the report names it.
