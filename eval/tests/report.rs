@@ -214,7 +214,7 @@ fn writes_metrics_report_and_figures() {
         "figures/table1_unseen_states.png",
         "modes_adaptive.png: no successful interactions",
         "missing (",
-        "- ActAIM proposals: top fraction 0.4, latent scale 0.1",
+        "- ActAIM proposals: top fraction 0.2, latent scale 0.1",
         "- goal model (Table II): 100 proposals per goal, top fraction 0.4, goal region 0.02 m",
         "**",
     ] {

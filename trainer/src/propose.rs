@@ -56,18 +56,22 @@ fn one() -> usize {
     1
 }
 
-/// ActAIM's settings: the best validation ssr of `actaim tune` on the
-/// PointNet++ model (README, Evaluation, on all 324 validation
-/// observations). The top fraction 0.4: top fractions 0.05 to 1 were
-/// swept; 0.6 tied, 1 and narrower shares were worse. The latent scale
-/// 0.1: since the heads train on the posterior's mean (`model.rs`), whose
-/// spread is far below the prior's, draws near the prior's centre are the
-/// latents they know (scales 1 / 0.5 / 0.25 / 0.1 at top fraction 0.4:
-/// 43.7 / 47.9 / 49.9 / 50.9 % ssr).
+/// ActAIM's settings: the best validation ssr of `actaim tune` (README,
+/// Evaluation, on all 324 validation observations). The top fraction 0.2:
+/// on the heads that read the posterior's mean (seed 0's models, AVX2),
+/// top fractions 0.01 / 0.2 / 0.4 gave 53.9 / 53.9 / 50.9 % ssr, with eta
+/// 36.0 / 42.5 / 42.7 and H 21.0 / 28.0 / 28.4: 0.2 gains the successes
+/// of 0.01 at nearly the modes of 0.4 (docs/results/tune/
+/// validation-avx2-goal-region.md). On the PointNet++ model before it,
+/// 0.4 was best of 0.05 to 1. The latent scale 0.1: since the heads train
+/// on the posterior's mean (`model.rs`), whose spread is far below the
+/// prior's, draws near the prior's centre are the latents they know
+/// (scales 1 / 0.5 / 0.25 / 0.1 at top fraction 0.4: 43.7 / 47.9 / 49.9 /
+/// 50.9 % ssr).
 impl Default for ProposalSettings {
     fn default() -> Self {
         Self {
-            top_fraction: 0.4,
+            top_fraction: 0.2,
             latent_scale: 0.1,
             latent_candidates: 1,
             action_candidates: 1,
@@ -101,13 +105,12 @@ impl ProposalSettings {
 
     /// The goal model's settings (Table II): its latent is the goal's own,
     /// one z for all of an observation's proposals, so only the top
-    /// fraction applies. ActAIM's top fraction: on the validation split
-    /// the goal model's mean success over both tasks ties between 0.01
-    /// and 0.4 (0.01 reaches more increase goals, 0.4 more decrease ones;
-    /// README, Evaluation), so it has no value of its own by default.
+    /// fraction applies. 0.4: with the goal region, the validation split's
+    /// mean goal success over both tasks is 39.7 % at 0.4, 39.3 at 0.2 and
+    /// 38.1 at 0.01 (README, Evaluation).
     pub fn goal() -> Self {
         Self {
-            top_fraction: Self::default().top_fraction,
+            top_fraction: 0.4,
             latent_scale: 1.0,
             latent_candidates: 1,
             action_candidates: 1,
