@@ -9,7 +9,7 @@
 //! # Layout
 //! - [`testset`]: the test splits' observations.
 //! - [`harness`]: proposals of every method, executed in simulation.
-//! - [`goal_image`]: what a goal image shows changed, and which way.
+//! - [`goal_image`]: where a goal image shows the object changed.
 //! - [`outcome`]: what the harness records per observation and method.
 //! - [`metrics`]: ssr, eta, H and the tables, from outcomes alone.
 //! - [`summary`]: every average with its bootstrap interval, under both
