@@ -563,3 +563,83 @@ fn a_campaign_without_an_encoder_says_why_its_workers_wait() {
         "{line}"
     );
 }
+
+/// The processes whose parent is `pid` and that are not zombies (Linux:
+/// from /proc).
+fn live_children(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(entry.path().join("stat")) else {
+            continue;
+        };
+        // "pid (comm) state ppid ...": comm may hold spaces, so split
+        // after its closing bracket.
+        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+            continue;
+        };
+        let fields: Vec<&str> = rest.split_whitespace().collect();
+        if fields.len() > 1 && fields[1] == pid.to_string() && fields[0] != "Z" {
+            out.push(child);
+        }
+    }
+    out
+}
+
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .ok()
+        .and_then(|s| {
+            s.rsplit_once(')')
+                .map(|(_, r)| r.trim_start().starts_with('Z'))
+        })
+        .is_some_and(|zombie| !zombie)
+}
+
+/// The bug this guards against: `actaim collect` (and so `actaim run`)
+/// killed, its two local workers lived on, retrying the vanished
+/// coordinator for ever. Now they end with it.
+#[cfg(target_os = "linux")]
+#[test]
+fn killing_the_collector_ends_its_local_workers() {
+    let dir = tempfile::tempdir().unwrap();
+    // Long enough that it is still collecting when killed.
+    let long = SMALL
+        .replace("rounds = 2", "rounds = 20")
+        .replace("actions_per_round = 8", "actions_per_round = 64");
+    let c = campaign(dir.path(), &long);
+    let mut collector = std::process::Command::new(env!("CARGO_BIN_EXE_actaim"))
+        .args(["collect", "--workers", "2", "--campaign"])
+        .arg(&c)
+        .arg("--out")
+        .arg(dir.path().join("run"))
+        .env("RUST_LOG", "warn")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let workers = loop {
+        let w = live_children(collector.id());
+        if w.len() == 2 {
+            break w;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no workers: {w:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    collector.kill().unwrap();
+    collector.wait().unwrap();
+    let start = Instant::now();
+    while workers.iter().any(|w| alive(*w)) {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "workers {workers:?} outlived their collector"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

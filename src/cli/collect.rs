@@ -169,7 +169,41 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
     })
 }
 
+/// Set by `collect` (and so `run`) for the local workers it starts: the
+/// process id of the collector, whose death ends them.
+const PARENT_PID_VAR: &str = "ACTAIM_PARENT_PID";
+
+/// A local worker of `collect` ends with it. Otherwise a collector killed
+/// (SIGKILL, or a SIGTERM, which it does not handle) left its workers
+/// retrying its vanished coordinator for ever. They are killed, not asked
+/// to stop: with their coordinator gone, finishing the batch in hand would
+/// only retry for the whole patience, and a batch cut short loses nothing
+/// (its shard is never committed; the fault tests cover SIGKILL). Linux
+/// only (the parent-death signal); a worker started by hand or in a
+/// cluster has no such parent and is not affected.
+fn end_with_parent() -> anyhow::Result<()> {
+    let Some(parent) = std::env::var(PARENT_PID_VAR)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return Ok(());
+    };
+    #[cfg(target_os = "linux")]
+    {
+        nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGKILL)
+            .context("asking to end with the collector")?;
+        // The collector may have died before the signal was asked for.
+        if nix::unistd::getppid().as_raw() != parent {
+            anyhow::bail!("the collector that started this worker (pid {parent}) is gone");
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = parent;
+    Ok(())
+}
+
 pub fn worker(a: WorkerArgs) -> anyhow::Result<()> {
+    end_with_parent()?;
     let access = a.access.access()?;
     let store = a
         .store
@@ -285,6 +319,7 @@ fn spawn_worker(
             &format!("local-{index}"),
         ])
         .env("ACTAIM_TOKEN", token)
+        .env(PARENT_PID_VAR, std::process::id().to_string())
         .env(
             "RUST_LOG",
             std::env::var("RUST_LOG").unwrap_or_else(|_| "warn".into()),
