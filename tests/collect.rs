@@ -564,38 +564,36 @@ fn a_campaign_without_an_encoder_says_why_its_workers_wait() {
     );
 }
 
-/// The processes whose parent is `pid` and that are not zombies (Linux:
-/// from /proc).
-fn live_children(pid: u32) -> Vec<u32> {
-    let mut out = Vec::new();
-    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
-        let Ok(child) = entry.file_name().to_string_lossy().parse::<u32>() else {
-            continue;
-        };
-        let Ok(stat) = std::fs::read_to_string(entry.path().join("stat")) else {
-            continue;
-        };
-        // "pid (comm) state ppid ...": comm may hold spaces, so split
-        // after its closing bracket.
-        let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
-            continue;
-        };
-        let fields: Vec<&str> = rest.split_whitespace().collect();
-        if fields.len() > 1 && fields[1] == pid.to_string() && fields[0] != "Z" {
-            out.push(child);
-        }
-    }
-    out
+/// A process's state letter and parent id, from /proc/PID/stat ("pid
+/// (comm) state ppid ..."; comm may hold spaces, so the fields are read
+/// after its closing bracket). None once the process is gone.
+#[cfg(target_os = "linux")]
+fn state_and_parent(pid: u32) -> Option<(String, u32)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let (_, rest) = stat.rsplit_once(')')?;
+    let mut fields = rest.split_whitespace();
+    let state = fields.next()?.to_string();
+    let parent = fields.next()?.parse().ok()?;
+    Some((state, parent))
 }
 
+/// Whether `pid` runs (exists and is not a zombie).
+#[cfg(target_os = "linux")]
 fn alive(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .ok()
-        .and_then(|s| {
-            s.rsplit_once(')')
-                .map(|(_, r)| r.trim_start().starts_with('Z'))
+    state_and_parent(pid).is_some_and(|(state, _)| state != "Z")
+}
+
+/// The running processes whose parent is `pid`.
+#[cfg(target_os = "linux")]
+fn live_children(pid: u32) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_string_lossy().parse::<u32>().ok())
+        .filter(|&child| {
+            state_and_parent(child).is_some_and(|(state, parent)| parent == pid && state != "Z")
         })
-        .is_some_and(|zombie| !zombie)
+        .collect()
 }
 
 /// The bug this guards against: `actaim collect` (and so `actaim run`)
