@@ -76,6 +76,12 @@ pub struct EvalConfig {
     /// tune --where2act-goal-region` measures what it would gain).
     #[serde(default)]
     pub where2act_goal_region: bool,
+    /// The goal model's proposals from its goal-cue heads, which read the
+    /// goal image at each point (`actaim_trainer::goal_cue`), where its
+    /// goal run trained them; off: from the model's own heads, as before
+    /// them (and as outcomes files from before them read).
+    #[serde(default)]
+    pub goal_cue: bool,
 }
 
 /// The default goal region: the best mean goal success of `actaim tune`
@@ -103,6 +109,7 @@ impl Default for EvalConfig {
             where2act_proposal: ProposalSettings::where2act(),
             goal_region_m: GOAL_REGION_M,
             where2act_goal_region: false,
+            goal_cue: true,
         }
     }
 }
@@ -126,10 +133,15 @@ impl EvalConfig {
                 p.top_fraction, p.latent_scale, p.latent_candidates, p.action_candidates
             ),
             format!(
-                "goal model (Table II): {} proposals per goal, top fraction {}{}",
+                "goal model (Table II): {} proposals per goal, top fraction {}{}{}",
                 self.goal_proposals,
                 self.goal_proposal.top_fraction,
-                region(true)
+                region(true),
+                if self.goal_cue {
+                    ", goal-cue heads where trained"
+                } else {
+                    ""
+                }
             ),
             format!(
                 "Where2Act-style baseline: top fraction {}{}",
@@ -630,7 +642,12 @@ fn goals(
                 let settings = &config.goal_proposal;
                 let region = in_region(prepared);
                 let points = region.as_ref().unwrap_or(prepared);
-                proposals.push(("actaim", model.propose(points, &z, settings, &mut rng)));
+                let actions = if config.goal_cue {
+                    model.propose_toward(points, &z, &goal_depth, settings, &mut rng)
+                } else {
+                    model.propose(points, &z, settings, &mut rng)
+                };
+                proposals.push(("actaim", actions));
             }
         }
         if let Some((model, prepared)) = where2act {

@@ -115,6 +115,10 @@ pub struct ProposalArgs {
     /// many metres (0: from all of them).
     #[arg(long, default_value_t = GOAL_REGION_M)]
     pub goal_region_m: f32,
+    /// The goal model's proposals from ActAIM's own heads, not from the
+    /// goal-cue heads its goal run trained (Table II as before them).
+    #[arg(long)]
+    pub no_goal_cue: bool,
 }
 
 impl ProposalArgs {
@@ -149,6 +153,7 @@ impl EvalArgs {
             goal_proposal: self.proposal.goal_settings(),
             where2act_proposal: self.proposal.where2act_settings(),
             goal_region_m: self.proposal.goal_region_m,
+            goal_cue: !self.proposal.no_goal_cue,
             ..EvalConfig::default()
         };
         c.selection.views = self.views.clone();

@@ -68,6 +68,10 @@ pub struct TuneArgs {
     /// too (what it would gain from the goal image it does not see).
     #[arg(long)]
     pub where2act_goal_region: bool,
+    /// The goal model's proposals from ActAIM's own heads, not from the
+    /// goal-cue heads its goal run trained.
+    #[arg(long)]
+    pub no_goal_cue: bool,
     /// Proposals per observation (Table I).
     #[arg(long, default_value_t = 100)]
     pub proposals: usize,
@@ -91,6 +95,10 @@ pub struct TuneRow {
     /// Whether Where2Act's goal proposals had it too.
     #[serde(default)]
     pub where2act_goal_region: bool,
+    /// Whether the goal model proposed from its goal-cue heads (false in
+    /// rows from before them, which had none).
+    #[serde(default)]
+    pub goal_cue: bool,
     /// ActAIM's Table I averages (feasible modes).
     pub actaim: Metrics,
     /// ActAIM's ssr over random's.
@@ -254,6 +262,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
         }
     }
     let where2act_goal_region = a.where2act_goal_region;
+    let goal_cue = !a.no_goal_cue;
     for (settings, goal_region_m) in grid {
         let ProposalSettings {
             top_fraction,
@@ -266,6 +275,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
             r.settings == settings
                 && r.goal_region_m == goal_region_m
                 && r.where2act_goal_region == where2act_goal_region
+                && r.goal_cue == goal_cue
         }) {
             println!(
                 "top fraction {top_fraction}, latent scale {latent_scale}, \
@@ -285,6 +295,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
                 .drawing(top_fraction, action_candidates),
             goal_region_m,
             where2act_goal_region,
+            goal_cue,
             ..base.clone()
         };
         let results = evaluate_on(&models, &config, &file.observations)?;
@@ -293,6 +304,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
             settings,
             goal_region_m,
             where2act_goal_region,
+            goal_cue,
             actaim,
             ratio: actaim.ssr / random.ssr.max(1e-9),
             where2act: average(&results.table1, "where2act"),
@@ -319,6 +331,7 @@ pub fn tune(a: &TuneArgs) -> anyhow::Result<PathBuf> {
                     r.settings.top_fraction,
                     f64::from(r.goal_region_m),
                     f64::from(u8::from(r.where2act_goal_region)),
+                    f64::from(u8::from(r.goal_cue)),
                 )
             };
             key(x)
@@ -360,13 +373,14 @@ fn markdown(file: &TuneFile) -> String {
             m.get(k).map_or("-".to_string(), |v| format!("{v:.1}"))
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {}{} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {}{}{} | {:.1} | {:.1} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.settings.top_fraction,
             r.settings.latent_scale,
             r.settings.latent_candidates,
             r.settings.action_candidates,
             r.goal_region_m,
             if r.where2act_goal_region { " (Where2Act's too)" } else { "" },
+            if r.goal_cue { ", goal cue" } else { "" },
             100.0 * r.actaim.ssr,
             100.0 * r.actaim.eta,
             100.0 * r.actaim.entropy,
@@ -403,6 +417,7 @@ mod tests {
             settings: ProposalSettings::default(),
             goal_region_m: 0.0,
             where2act_goal_region: false,
+            goal_cue: false,
             actaim: Metrics::default(),
             ratio: 1.0,
             where2act: None,

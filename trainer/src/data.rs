@@ -17,6 +17,7 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, sync_channel};
 
+use actaim_camera::Camera;
 use actaim_encoder::{InputSpec, preprocess};
 use actaim_shards::{ShardReader, TaskObservation};
 use actaim_store::{S3Options, ShardEntry, ShardSet};
@@ -48,6 +49,9 @@ pub struct TaskData {
     pub cloud: Vec<[f32; 3]>,
     /// The depth image before, normalised for the encoder (`H*W`).
     pub depth_before: Vec<f32>,
+    /// The camera both depth images were rendered with: where a point lies
+    /// in them (the goal cue, [`crate::goal_cue`]).
+    pub camera: Camera,
 }
 
 /// One interaction.
@@ -529,6 +533,10 @@ impl TaskData {
 fn task_data(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<TaskData> {
     let depth_before =
         preprocess(&obs.depth_before, input).map_err(|e| Error::Data(e.to_string()))?;
+    let camera = obs
+        .camera
+        .to_camera()
+        .map_err(|e| Error::Data(format!("{task_id}: {e}")))?;
     let t = &obs.tsdf;
     Ok(TaskData {
         task_id: task_id.to_string(),
@@ -543,6 +551,7 @@ fn task_data(task_id: &str, obs: &TaskObservation, input: &InputSpec) -> Result<
             .map(|p| p.to_array())
             .collect(),
         depth_before,
+        camera,
     })
 }
 

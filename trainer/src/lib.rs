@@ -13,7 +13,9 @@
 //! - [`geometry`]: the tri-plane encoder (TSDF -> v_p); [`pointnet`]: the
 //!   PointNet++ alternative.
 //! - [`model`]: the ActAIM model and its losses.
-//! - [`goal`]: the goal-conditional mode net and its negatives.
+//! - [`goal`]: the goal-conditional mode net and its negatives;
+//!   [`goal_cue`]: the goal-conditional heads that read the goal image at
+//!   the point.
 //! - [`optim`]: Adam with checkpointable state; [`schedule`]: its rate
 //!   over a run; [`checkpoint`]: files.
 //! - [`where2act`]: the Where2Act-style baseline's primitives.
@@ -32,6 +34,7 @@ pub mod device;
 pub mod error;
 pub mod geometry;
 pub mod goal;
+pub mod goal_cue;
 pub mod model;
 pub mod optim;
 pub mod pointnet;

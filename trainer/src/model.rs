@@ -190,6 +190,8 @@ pub mod paths {
     pub const MODES: &str = "modes";
     /// The goal-conditional mode net (fine-tuning only).
     pub const GOAL: &str = "goal";
+    /// The goal-cue heads (fine-tuning only).
+    pub const CUE: &str = "goal_cue";
 }
 
 /// One batch's tensors.
@@ -311,8 +313,25 @@ pub fn random_rotations_and_directions(n: i64, device: Device) -> (Tensor, Tenso
     (normalize(&q), normalize(&f))
 }
 
-fn normalize(x: &Tensor) -> Tensor {
+/// `x` with each row scaled to unit length.
+pub fn normalize(x: &Tensor) -> Tensor {
     x / (x.norm_scalaropt_dim(2, [-1i64].as_slice(), true) + 1e-8)
+}
+
+/// The policy's loss: (1 - |R . R^|) + (F - F^)^2, averaged over the
+/// successes (`y` = 1) of the predicted unit quaternions `pq` and
+/// directions `pf` against the taken `quat` and `f`.
+pub fn policy_loss(pq: &Tensor, pf: &Tensor, quat: &Tensor, f: &Tensor, y: &Tensor) -> Tensor {
+    let rot = 1.0
+        - (pq * quat)
+            .sum_dim_intlist([1i64].as_slice(), false, Kind::Float)
+            .abs();
+    let dir = (pf - f)
+        .square()
+        .sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+    let positives = y.sum(Kind::Float).clamp_min(1.0);
+    let per_sample: Tensor = (rot + dir) * y;
+    per_sample.sum(Kind::Float) / positives
 }
 
 impl ActAim {
@@ -443,16 +462,7 @@ impl ActAim {
         let qp_loss =
             qp.binary_cross_entropy_with_logits::<Tensor>(&y_p, None, None, tch::Reduction::Mean);
         let (pq, pf) = self.policy(&vp, &z, &point);
-        let rot = 1.0
-            - (&pq * &quat)
-                .sum_dim_intlist([1i64].as_slice(), false, Kind::Float)
-                .abs();
-        let dir = (&pf - &f)
-            .square()
-            .sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
-        let positives = y.sum(Kind::Float).clamp_min(1.0);
-        let per_sample: Tensor = (rot + dir) * y;
-        let policy_loss = per_sample.sum(Kind::Float) / positives;
+        let policy_loss = policy_loss(&pq, &pf, &quat, &f, y);
         let total =
             &q_loss + &qp_loss + &policy_loss * POLICY_WEIGHT + (&kl + &recon) * CVAE_WEIGHT;
         let accuracy = q

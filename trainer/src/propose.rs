@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Device, Kind, Tensor};
 
 use crate::data::TaskData;
+use crate::goal_cue::{CUE_DIM, cues};
 use crate::model::{Inputs, LATENT_DIM};
 use crate::train::LoadedModel;
 use crate::where2act::Primitive;
@@ -354,6 +355,69 @@ impl LoadedModel {
         self.best_by_critic(prepared, z, &idx, &actions, settings.action_candidates, rng)
     }
 
+    /// One proposal per row of `z` (the goal's latent) toward the goal image
+    /// `goal_depth` (normalised for the encoder, `H*W`). With the goal-cue
+    /// heads ([`crate::goal_cue`]): a point drawn among the
+    /// `settings.top_fraction` best by their Q_p, weighted by it, then
+    /// their policy's (R, F) there, both reading what the goal image shows
+    /// at the point. Without them, [`LoadedModel::propose`]. Either way one
+    /// draw of `rng` per proposal.
+    pub fn propose_toward<R: Rng + ?Sized>(
+        &self,
+        prepared: &Prepared,
+        z: &Tensor,
+        goal_depth: &[f32],
+        settings: &ProposalSettings,
+        rng: &mut R,
+    ) -> Vec<[f32; 10]> {
+        let (Some(heads), Some(task)) = (&self.cue, prepared.inputs.tasks.first()) else {
+            return self.propose(prepared, z, settings, rng);
+        };
+        if prepared.is_empty() {
+            return Vec::new();
+        }
+        let device = self.device();
+        let p = prepared.len() as i64;
+        let cue = Tensor::from_slice(&cues(task, goal_depth, &prepared.cloud))
+            .view([p, CUE_DIM])
+            .to_device(device);
+        let (distinct, of_row) = distinct_rows(z);
+        let scores: Vec<Vec<f32>> = distinct
+            .iter()
+            .map(|&d| {
+                let zd = z.narrow(0, d, 1).expand([p, LATENT_DIM], false);
+                let s =
+                    tch::no_grad(|| heads.q_point_logit(&prepared.features, &zd, &cue).sigmoid());
+                Vec::<f32>::try_from(s.to_device(Device::Cpu)).unwrap_or_default()
+            })
+            .collect();
+        let chosen: Vec<i64> = of_row
+            .iter()
+            .map(|&k| draw_top_point(&scores[k as usize], settings.top_fraction, rng) as i64)
+            .collect();
+        let idx = Tensor::from_slice(&chosen).to_device(device);
+        let (quat, f) = tch::no_grad(|| {
+            heads.policy(
+                &prepared.features.index_select(0, &idx),
+                z,
+                &cue.index_select(0, &idx),
+                &prepared.points.index_select(0, &idx),
+            )
+        });
+        let quat: Vec<Vec<f32>> =
+            Vec::<Vec<f32>>::try_from(quat.to_device(Device::Cpu)).unwrap_or_default();
+        let f: Vec<Vec<f32>> =
+            Vec::<Vec<f32>>::try_from(f.to_device(Device::Cpu)).unwrap_or_default();
+        chosen
+            .iter()
+            .zip(quat.iter().zip(&f))
+            .map(|(&i, (q, f))| {
+                let p = prepared.cloud[i as usize];
+                [q[0], q[1], q[2], q[3], p[0], p[1], p[2], f[0], f[1], f[2]]
+            })
+            .collect()
+    }
+
     /// Each of `actions` (the policy's, at the points `idx` under the rows
     /// of `z`) replaced by the best by Q of `k` candidates: itself and
     /// `k - 1` perturbations of it that keep its primitive.
@@ -570,7 +634,8 @@ fn weighted_without_replacement<R: Rng + ?Sized>(
 }
 
 /// One draw of N(0, 1) (Box-Muller).
-fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f32 {
+/// One draw of N(0, 1) from `rng` (Box-Muller).
+pub(crate) fn standard_normal<R: Rng + ?Sized>(rng: &mut R) -> f32 {
     let u1: f64 = rng.random::<f64>().max(1e-12);
     let u2: f64 = rng.random();
     ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32

@@ -19,9 +19,12 @@ use crate::data::{Batch, Dataset, Labels, LoaderConfig, Shards, Split};
 use crate::device::DeviceChoice;
 use crate::error::{Error, Result, io};
 use crate::goal::GoalNet;
+use crate::goal_cue::{CueHeads, cues, pairs};
 use crate::model::{ActAim, Backbone, Inputs, ModelConfig, paths};
 use crate::optim::Adam;
 use crate::schedule::Schedule;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 
 /// Settings shared by the runs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -746,6 +749,8 @@ pub struct LoadedModel {
     pub model: ActAim,
     /// The goal-conditional mode net, if the checkpoint has one.
     pub goal: Option<GoalNet>,
+    /// The goal-cue heads, if its goal run trained them.
+    pub cue: Option<CueHeads>,
     /// Its frozen depth encoder.
     pub encoder: Encoder,
     /// Keeps the encoder's variables alive.
@@ -770,24 +775,29 @@ pub fn load_model(checkpoint: &Path, device: DeviceChoice) -> Result<LoadedModel
     let (encoder_vs, encoder) = load_encoder(&ck.dir().join(ENCODER_FILE), device)?;
     let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
-    let has_goal = ck
-        .read_tensors()?
-        .keys()
-        .any(|k| k.starts_with(paths::GOAL));
-    let goal = has_goal.then(|| GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim));
+    let tensors = ck.read_tensors()?;
+    let has = |prefix: &str| tensors.keys().any(|k| k.starts_with(&format!("{prefix}.")));
+    let goal = has(paths::GOAL).then(|| GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim));
+    let cue = has(paths::CUE).then(|| CueHeads::new(&(vs.root() / paths::CUE), config.hidden));
     ck.load_into(&vs, &[], None)?;
     Ok(LoadedModel {
         vs,
         model,
         goal,
+        cue,
         encoder,
         encoder_vs,
         meta,
     })
 }
 
+/// XORed into the goal run's seed for the cue heads' start and random
+/// actions.
+const CUE_SEED: u64 = 0x00c0_e5ee;
+
 /// Fine-tunes a goal-conditional mode net z = f(E_D(D0), E_D(goal)) with the
-/// rest of the model frozen; writes `<out>/goal.safetensors`.
+/// rest of the model frozen, and beside it the goal-cue heads (see
+/// [`crate::goal_cue`]); writes `<out>/goal.safetensors`.
 ///
 /// # Errors
 /// As [`train_actaim`].
@@ -800,7 +810,6 @@ pub fn train_goal(
 ) -> Result<RunSummary> {
     prepare_out(out)?;
     let device = device_choice.device()?;
-    tch::manual_seed(options.seed as i64);
     let base_ck = Checkpoint::from_file(checkpoint)?;
     let base: RunMeta = base_ck.read_meta()?;
     let config = base.model.clone().ok_or_else(|| {
@@ -809,13 +818,19 @@ pub fn train_goal(
             checkpoint.display()
         ))
     })?;
+    let vs = VarStore::new(device);
+    // The cue heads first, from a seed of their own, so that everything
+    // after them (the goal net's start, its batches' random draws) is what
+    // it was before they were there.
+    tch::manual_seed((options.seed ^ CUE_SEED) as i64);
+    let cue = CueHeads::new(&(vs.root() / paths::CUE), config.hidden);
+    tch::manual_seed(options.seed as i64);
     let (_enc_vs, encoder) = load_encoder(&base_ck.dir().join(ENCODER_FILE), device)?;
     let local_bundle = copy_bundle(&base_ck.dir().join(ENCODER_FILE), out)?;
-    let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
     let goal = GoalNet::new(&(vs.root() / paths::GOAL), config.code_dim);
-    // Everything but the goal net comes from the trained model, frozen:
-    // no gradients are computed for it at all.
+    // Everything but the goal net and the cue heads comes from the trained
+    // model, frozen: no gradients are computed for it at all.
     let frozen = ["modes", "triplane", "pointnet", "q", "policy"];
     base_ck.load_into(&vs, &frozen, None)?;
     for (name, t) in vs.variables() {
@@ -823,6 +838,12 @@ pub fn train_goal(
             let _ = t.set_requires_grad(false);
         }
     }
+    let nets = GoalNets {
+        model: &model,
+        goal: &goal,
+        cue: Some(&cue),
+        seed: options.seed ^ CUE_SEED,
+    };
     let mut adam = Adam::new(&vs, options.lr, &frozen);
     let dataset = Dataset::open(Arc::clone(shards), base.encoder.input, options.loader())?;
     let ck = Checkpoint::new(out, "goal");
@@ -841,31 +862,43 @@ pub fn train_goal(
             &format!("goal {}/{}", epoch + 1, options.epochs),
         );
         let start = Instant::now();
-        let (mut sum, mut n, mut samples) = (0.0, 0usize, 0usize);
+        let (mut sum, mut cue_sum, mut n, mut samples) = (0.0, 0.0, 0usize, 0usize);
         for batch in dataset.batches(u64::from(epoch), Split::Train, Labels::LabeledOnly) {
             adam.set_lr(rate(options, &meta, epoch, n as u64));
             adam.zero_grad();
-            let (l, rows) = goal_batch_losses(&batch, &model, &goal, &encoder, device, true);
-            l.total.backward();
+            let key = (u64::from(epoch) << 32) | n as u64;
+            let (l, cue_loss, rows) = goal_batch_losses(&batch, nets, &encoder, device, key, true);
+            // Separate parameters and detached inputs: the cue heads'
+            // gradients reach only them.
+            (&l.total + &cue_loss).backward();
             adam.step();
             sum += l.total.double_value(&[]);
+            cue_sum += cue_loss.double_value(&[]);
             n += 1;
             samples += rows;
             pb.inc(1);
-            pb.set_message(format!("loss {:.4} acc {:.2}", sum / n as f64, l.accuracy));
+            pb.set_message(format!(
+                "loss {:.4} acc {:.2} cue {:.4}",
+                sum / n as f64,
+                l.accuracy,
+                cue_sum / n as f64
+            ));
         }
         pb.finish_and_clear();
         if n == 0 {
             return Err(Error::Data("no labeled interaction to fine-tune on".into()));
         }
-        let validation =
-            goal_pass_loss(&dataset, Split::Validation, &model, &goal, &encoder, device);
+        let held_out = goal_pass_loss(&dataset, Split::Validation, nets, &encoder, device);
+        let mut terms = vec![("cue".to_string(), cue_sum / n as f64)];
+        if let Some((_, c)) = held_out {
+            terms.push(("cue_validation".to_string(), c));
+        }
         let row = EpochLosses {
             epoch: epoch + 1,
             step: adam.step,
             train: sum / n as f64,
-            validation,
-            terms: Vec::new(),
+            validation: held_out.map(|(g, _)| g),
+            terms,
             samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
             samples: samples as u64,
             lr: adam.lr(),
@@ -876,43 +909,113 @@ pub fn train_goal(
     Ok(summary(meta, ck, local_bundle, curves))
 }
 
+/// What a goal run trains and reads: the frozen model, the goal net, the
+/// cue heads and the seed of the heads' random actions.
+#[derive(Clone, Copy)]
+struct GoalNets<'a> {
+    model: &'a ActAim,
+    goal: &'a GoalNet,
+    cue: Option<&'a CueHeads>,
+    seed: u64,
+}
+
 /// The goal-conditional loss over the labeled interactions of `split`, in
 /// epoch 0's order, so that every call sees the same batches and so the
 /// same in-batch negatives: the goal run's validation curve, and a fixed
 /// yardstick where the epochs' training means (other batches, other
-/// negatives) are too noisy to compare. None if `split` is empty.
+/// negatives) are too noisy to compare. With it, the cue heads' loss on
+/// the same batches. None if `split` is empty.
 fn goal_pass_loss(
     dataset: &Dataset,
     split: Split,
-    model: &ActAim,
-    goal: &GoalNet,
+    nets: GoalNets<'_>,
     encoder: &Encoder,
     device: Device,
-) -> Option<f64> {
+) -> Option<(f64, f64)> {
     tch::no_grad(|| {
-        mean_over(dataset.batches(0, split, Labels::LabeledOnly), |b| {
-            let (l, _) = goal_batch_losses(b, model, goal, encoder, device, false);
-            l.total.double_value(&[])
-        })
+        let (mut goal, mut cue, mut n) = (0.0, 0.0, 0u64);
+        for b in dataset.batches(0, split, Labels::LabeledOnly) {
+            let (l, c, _) = goal_batch_losses(&b, nets, encoder, device, n, false);
+            goal += l.total.double_value(&[]);
+            cue += c.double_value(&[]);
+            n += 1;
+        }
+        (n > 0).then(|| (goal / n as f64, cue / n as f64))
     })
 }
 
-/// One batch's goal-conditional losses, its negatives added (and how many
-/// rows that made).
+/// One batch's goal-conditional losses, its negatives added, the cue
+/// heads' loss on its hindsight pairs (random actions from `key`, the
+/// batch's place in the run), and how many rows the goal losses saw.
 fn goal_batch_losses(
     batch: &Batch,
-    model: &ActAim,
-    goal: &GoalNet,
+    nets: GoalNets<'_>,
     encoder: &Encoder,
     device: Device,
+    key: u64,
     train: bool,
-) -> (crate::model::Losses, usize) {
+) -> (crate::model::Losses, Tensor, usize) {
     let inputs = Inputs::of_batch(batch, device);
     let (e0, e1) = codes(encoder, &inputs);
     let (aug, e0a, goal_codes) = crate::goal::with_negatives(&inputs, &e0, &e1);
-    let z = goal.forward(&e0a, &goal_codes);
+    let z = nets.goal.forward(&e0a, &goal_codes);
     let rows = aug.labels.size()[0] as usize;
-    (model.losses(&aug, &e0a, &goal_codes, Some(z), train), rows)
+    let losses = nets
+        .model
+        .losses(&aug, &e0a, &goal_codes, Some(z.shallow_clone()), train);
+    // The batch's own rows come first in the augmented batch.
+    let own = z.narrow(0, 0, batch.len() as i64).detach();
+    let mut rng = ChaCha8Rng::seed_from_u64(nets.seed ^ key.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    let cue = cue_batch_loss(batch, &inputs, nets, &own, &mut rng);
+    (losses, cue, rows)
+}
+
+/// The cue heads' loss on a batch's hindsight pairs (0 without any, or
+/// without the heads).
+fn cue_batch_loss(
+    batch: &Batch,
+    inputs: &Inputs,
+    nets: GoalNets<'_>,
+    z: &Tensor,
+    rng: &mut ChaCha8Rng,
+) -> Tensor {
+    let side = batch.depth_after.len() / batch.len().max(1);
+    let changes: Vec<Vec<f32>> = (0..batch.len())
+        .map(|i| {
+            let task = &batch.tasks[batch.task_index[i] as usize];
+            let after = &batch.depth_after[i * side..(i + 1) * side];
+            after
+                .iter()
+                .zip(&task.depth_before)
+                .map(|(a, b)| a - b)
+                .collect()
+        })
+        .collect();
+    let found = pairs(&changes, &batch.task_index, &batch.labels);
+    let device = inputs.labels.device();
+    let Some(heads) = nets.cue.filter(|_| !found.is_empty()) else {
+        return Tensor::zeros([], (Kind::Float, device));
+    };
+    let cue: Vec<f32> = found
+        .iter()
+        .flat_map(|p| {
+            let task = &batch.tasks[batch.task_index[p.action] as usize];
+            let a = &batch.actions[p.action];
+            let goal = &batch.depth_after[p.goal * side..(p.goal + 1) * side];
+            cues(task, goal, &[[a[4], a[5], a[6]]])
+        })
+        .collect();
+    let cue = Tensor::from_slice(&cue)
+        .view([found.len() as i64, crate::goal_cue::CUE_DIM])
+        .to_device(device);
+    let points = inputs.actions.narrow(1, 4, 3);
+    let vp = tch::no_grad(|| {
+        nets.model
+            .point_features(inputs, &inputs.task_index, &points)
+    });
+    heads
+        .losses(&vp, z, &inputs.actions, &found, &cue, rng)
+        .total
 }
 
 /// The goal-conditional loss of a fine-tuned model on `split` of `shards`,
@@ -921,6 +1024,27 @@ fn goal_batch_losses(
 /// # Errors
 /// If the model has no goal net, or the shards cannot be read.
 pub fn goal_loss(loaded: &LoadedModel, shards: &Shards, split: Split) -> Result<Option<f64>> {
+    Ok(goal_losses(loaded, shards, split)?.map(|(goal, _)| goal))
+}
+
+/// The goal-cue heads' loss on the hindsight pairs of `split` of `shards`,
+/// in the same fixed order as [`goal_loss`].
+///
+/// # Errors
+/// If the model has no goal net or no cue heads, or the shards cannot be
+/// read.
+pub fn goal_cue_loss(loaded: &LoadedModel, shards: &Shards, split: Split) -> Result<Option<f64>> {
+    if loaded.cue.is_none() {
+        return Err(Error::Config(
+            "the checkpoint has no goal-cue heads: its goal run predates them".into(),
+        ));
+    }
+    Ok(goal_losses(loaded, shards, split)?.map(|(_, cue)| cue))
+}
+
+/// Both of a fine-tuned model's goal losses, the goal net's and the cue
+/// heads' (0 without heads).
+fn goal_losses(loaded: &LoadedModel, shards: &Shards, split: Split) -> Result<Option<(f64, f64)>> {
     let goal = loaded.goal.as_ref().ok_or_else(|| {
         Error::Config("the checkpoint has no goal net: run `actaim train goal` first".into())
     })?;
@@ -930,11 +1054,16 @@ pub fn goal_loss(loaded: &LoadedModel, shards: &Shards, split: Split) -> Result<
         loaded.meta.encoder.input,
         loaded.meta.options.loader(),
     )?;
+    let nets = GoalNets {
+        model: &loaded.model,
+        goal,
+        cue: loaded.cue.as_ref(),
+        seed: loaded.meta.options.seed ^ CUE_SEED,
+    };
     Ok(goal_pass_loss(
         &dataset,
         split,
-        &loaded.model,
-        goal,
+        nets,
         &loaded.encoder,
         device,
     ))

@@ -16,8 +16,8 @@ use actaim_trainer::device::DeviceChoice;
 use actaim_trainer::model::Backbone;
 use actaim_trainer::optim::Adam;
 use actaim_trainer::train::{
-    RunSummary, TrainOptions, goal_loss, load_encoder, load_model, train_actaim, train_autoencoder,
-    train_goal,
+    RunSummary, TrainOptions, goal_cue_loss, goal_loss, load_encoder, load_model, train_actaim,
+    train_autoencoder, train_goal,
 };
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
@@ -129,9 +129,14 @@ fn the_goal_net_trains(base: &Path, out: &Path) {
     let fixed_loss = |s: &RunSummary| {
         let loaded = load_model(&s.checkpoint, DeviceChoice::Cpu).unwrap();
         tch::manual_seed(11);
-        goal_loss(&loaded, &common::tiny_set(), Split::Train)
+        let goal = goal_loss(&loaded, &common::tiny_set(), Split::Train)
             .unwrap()
-            .expect("the tiny set has labeled interactions")
+            .expect("the tiny set has labeled interactions");
+        tch::manual_seed(11);
+        let cue = goal_cue_loss(&loaded, &common::tiny_set(), Split::Train)
+            .unwrap()
+            .expect("the tiny set has labeled interactions");
+        (goal, cue)
     };
     let goal = |epochs| {
         train_goal(
@@ -143,11 +148,17 @@ fn the_goal_net_trains(base: &Path, out: &Path) {
         )
         .unwrap()
     };
-    let after_one = fixed_loss(&goal(1));
-    let after_six = fixed_loss(&goal(6));
+    let (after_one, cue_after_one) = fixed_loss(&goal(1));
+    let (after_six, cue_after_six) = fixed_loss(&goal(6));
     assert!(
         after_six < after_one,
         "goal loss {after_one} after 1 epoch -> {after_six} after 6"
+    );
+    // The goal-cue heads learn beside it, from their hindsight pairs.
+    assert!(cue_after_one > 0.0, "the tiny set has hindsight pairs");
+    assert!(
+        cue_after_six < cue_after_one,
+        "goal-cue loss {cue_after_one} after 1 epoch -> {cue_after_six} after 6"
     );
 }
 
