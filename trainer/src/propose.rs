@@ -337,18 +337,7 @@ impl LoadedModel {
             let p = prepared.points.index_select(0, &idx);
             self.model.policy(&vp, z, &p)
         });
-        let quat: Vec<Vec<f32>> =
-            Vec::<Vec<f32>>::try_from(quat.to_device(Device::Cpu)).unwrap_or_default();
-        let f: Vec<Vec<f32>> =
-            Vec::<Vec<f32>>::try_from(f.to_device(Device::Cpu)).unwrap_or_default();
-        let actions: Vec<[f32; 10]> = chosen
-            .iter()
-            .zip(quat.iter().zip(&f))
-            .map(|(&i, (q, f))| {
-                let p = prepared.cloud[i as usize];
-                [q[0], q[1], q[2], q[3], p[0], p[1], p[2], f[0], f[1], f[2]]
-            })
-            .collect();
+        let actions = actions_at(prepared, &chosen, &quat, &f);
         if settings.action_candidates <= 1 {
             return actions;
         }
@@ -404,18 +393,7 @@ impl LoadedModel {
                 &prepared.points.index_select(0, &idx),
             )
         });
-        let quat: Vec<Vec<f32>> =
-            Vec::<Vec<f32>>::try_from(quat.to_device(Device::Cpu)).unwrap_or_default();
-        let f: Vec<Vec<f32>> =
-            Vec::<Vec<f32>>::try_from(f.to_device(Device::Cpu)).unwrap_or_default();
-        chosen
-            .iter()
-            .zip(quat.iter().zip(&f))
-            .map(|(&i, (q, f))| {
-                let p = prepared.cloud[i as usize];
-                [q[0], q[1], q[2], q[3], p[0], p[1], p[2], f[0], f[1], f[2]]
-            })
-            .collect()
+        actions_at(prepared, &chosen, &quat, &f)
     }
 
     /// Each of `actions` (the policy's, at the points `idx` under the rows
@@ -514,6 +492,21 @@ impl LoadedModel {
         let proposals = self.propose(prepared, &z, settings, rng);
         (z, proposals)
     }
+}
+
+/// The actions `(quaternion xyzw, p, F)` at the visible points `chosen`
+/// (indices into `prepared.cloud`) with the policy's rows `quat` and `f`.
+fn actions_at(prepared: &Prepared, chosen: &[i64], quat: &Tensor, f: &Tensor) -> Vec<[f32; 10]> {
+    let rows = |t: &Tensor| Vec::<Vec<f32>>::try_from(t.to_device(Device::Cpu)).unwrap_or_default();
+    let (quat, f) = (rows(quat), rows(f));
+    chosen
+        .iter()
+        .zip(quat.iter().zip(&f))
+        .map(|(&i, (q, f))| {
+            let p = prepared.cloud[i as usize];
+            [q[0], q[1], q[2], q[3], p[0], p[1], p[2], f[0], f[1], f[2]]
+        })
+        .collect()
 }
 
 /// The index of the first highest of `scores` (ties keep the earliest, the
