@@ -210,7 +210,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         })?;
     }
     stages.time("train goal", || {
-        let opts = options(TrainOptions::actaim(), a.goal_epochs, seed);
+        let opts = options(TrainOptions::goal(), a.goal_epochs, seed);
         let s = train_goal(
             &layout.checkpoint("actaim"),
             &shards,

@@ -178,10 +178,7 @@ pub fn run(c: TrainCommand) -> anyhow::Result<()> {
         }
         TrainCommand::Campaign(a) => return super::train_campaign::run(&a),
         TrainCommand::Goal(a) => {
-            let options = a.common.options(TrainOptions {
-                epochs: 4,
-                ..TrainOptions::actaim()
-            });
+            let options = a.common.options(TrainOptions::goal());
             let shards = a.shards.set(&a.access)?;
             train_goal(&a.checkpoint, &shards, &a.out, &options, a.common.device)?
         }

@@ -74,15 +74,28 @@ impl TrainOptions {
         }
     }
 
-    /// Defaults of the ActAIM run (public code: batch 64; a higher rate
-    /// than its 5e-5 because our runs are hundreds of steps, not 400 epochs).
+    /// Defaults of the ActAIM run, its tri-plane ablation's and the
+    /// Where2Act-style baseline's (public code: batch 64 at 5e-5; our runs
+    /// are hundreds of steps, not 400 epochs). The rate 1e-3 was chosen on
+    /// the validation split over 5e-4, for the three models alike
+    /// (README, Training).
     pub fn actaim() -> Self {
         Self {
             epochs: 8,
-            lr: 5e-4,
+            lr: 1e-3,
             batch_size: 64,
             samples_per_task: 8,
             ..Self::autoencoder()
+        }
+    }
+
+    /// Defaults of the goal fine-tuning: ActAIM's, at the rate its one
+    /// epoch was chosen at (5e-4), which was not swept again with 1e-3.
+    pub fn goal() -> Self {
+        Self {
+            epochs: 4,
+            lr: 5e-4,
+            ..Self::actaim()
         }
     }
 
