@@ -42,8 +42,9 @@ pub struct RunArgs {
     ae_epochs: u32,
     /// Epochs of ActAIM, its PointNet++ ablation and the Where2Act-style
     /// baseline: one flag, so that the three compared models train on the
-    /// same budget (the same samples, batch size and learning rate).
-    #[arg(long, default_value_t = 2)]
+    /// same budget (the same samples, batch size and learning rate). Four,
+    /// chosen on the validation split (README, Training).
+    #[arg(long, default_value_t = 4)]
     epochs: u32,
     /// The last of those epochs, over which their learning rate falls
     /// linearly towards zero (0: constant; the same for the three).
