@@ -38,20 +38,20 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 2)]
     workers: usize,
     /// Autoencoder epochs.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = TrainOptions::autoencoder().epochs)]
     ae_epochs: u32,
     /// Epochs of ActAIM, its PointNet++ ablation and the Where2Act-style
     /// baseline: one flag, so that the three compared models train on the
     /// same budget (the same samples, batch size and learning rate). Four,
     /// chosen on the validation split (README, Training).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = TrainOptions::actaim().epochs)]
     epochs: u32,
     /// The last of those epochs, over which their learning rate falls
     /// linearly towards zero (0: constant; the same for the three).
     #[arg(long, default_value_t = TrainOptions::actaim().decay_epochs)]
     decay_epochs: u32,
     /// Goal-conditional fine-tuning epochs.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = TrainOptions::goal().epochs)]
     goal_epochs: u32,
     /// The evaluation (proposals, observations, seed).
     #[command(flatten)]

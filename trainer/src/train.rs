@@ -59,10 +59,12 @@ fn one() -> usize {
 }
 
 impl TrainOptions {
-    /// Defaults of the autoencoder run (public code: batch 16).
+    /// Defaults of the autoencoder run (public code: batch 16). Every
+    /// run's epochs here are the main job's too (`actaim run` reads them),
+    /// so `actaim train` alone trains what the job trains.
     pub fn autoencoder() -> Self {
         Self {
-            epochs: 4,
+            epochs: 2,
             lr: 1e-3,
             batch_size: 16,
             seed: 0,
@@ -78,10 +80,10 @@ impl TrainOptions {
     /// Where2Act-style baseline's (public code: batch 64 at 5e-5; our runs
     /// are hundreds of steps, not 400 epochs). The rate 1e-3 was chosen on
     /// the validation split over 5e-4, for the three models alike
-    /// (README, Training).
+    /// (README, Training); so were its four epochs, over 2, 3 and 8.
     pub fn actaim() -> Self {
         Self {
-            epochs: 8,
+            epochs: 4,
             lr: 1e-3,
             batch_size: 64,
             samples_per_task: 8,
@@ -93,7 +95,7 @@ impl TrainOptions {
     /// epoch was chosen at (5e-4), which was not swept again with 1e-3.
     pub fn goal() -> Self {
         Self {
-            epochs: 4,
+            epochs: 1,
             lr: 5e-4,
             ..Self::actaim()
         }
