@@ -82,11 +82,15 @@ impl Default for ProposalSettings {
 
 impl ProposalSettings {
     /// The Where2Act-style baseline's settings, its own best validation
-    /// ssr in the same sweep (its primitives' codes are fixed, so only the
-    /// top fraction applies).
+    /// ssr (its primitives' codes are fixed, so only the top fraction
+    /// applies). 0.2 since it trains four epochs: over 0.01 / 0.05 / 0.1 /
+    /// 0.2 / 0.4, at seeds 0 to 2, the mean was 34.4 / 35.3 / 35.1 / 37.9 /
+    /// 35.5 %, and 0.2 beat 0.01 at every seed (docs/results/tune/
+    /// validation-avx512-where2act-top-fraction.md). 0.01 was chosen on
+    /// the two-epoch models of 0c5e6a3.
     pub fn where2act() -> Self {
         Self {
-            top_fraction: 0.01,
+            top_fraction: 0.2,
             latent_scale: 1.0,
             latent_candidates: 1,
             action_candidates: 1,
