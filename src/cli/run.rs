@@ -108,6 +108,18 @@ impl Stages {
         println!("stage {name}: {s:.0} s");
         result
     }
+
+    /// Forgets `name`'s seconds: its earlier result was discarded (an
+    /// evaluation of other settings or checkpoints), so the time of the
+    /// one that replaces it is the stage's, not the sum of both.
+    fn restart(&mut self, name: &str) {
+        self.seconds.retain(|(n, _)| n != name);
+    }
+
+    #[cfg(test)]
+    fn seconds(&self, name: &str) -> Option<f64> {
+        self.seconds.iter().find(|(n, _)| n == name).map(|(_, s)| *s)
+    }
 }
 
 fn options(base: TrainOptions, epochs: u32, seed: u64) -> TrainOptions {
@@ -232,8 +244,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         device: DeviceChoice::Cpu,
         proposal: a.eval.proposal,
     };
+    let evaluated = outcomes_match(&layout, &eval_args)?;
+    if !evaluated {
+        stages.restart("eval");
+    }
     stages.time("eval", || {
-        if outcomes_match(&layout, &eval_args)? {
+        if evaluated {
             println!("evaluation already done: {}", layout.outcomes().display());
             return Ok(());
         }
@@ -296,4 +312,32 @@ fn print_table(metrics: &Path) -> anyhow::Result<()> {
     }
     println!("{t}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Stages;
+
+    #[test]
+    fn a_resumed_stage_adds_up_and_a_restarted_one_starts_over() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("stages.json");
+        let mut stages = Stages::open(path.clone());
+        let pause = || {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            Ok(())
+        };
+        stages.time("eval", pause).unwrap();
+        let first = stages.seconds("eval").unwrap();
+        // Resumed (another invocation, the same file): the seconds add.
+        let mut stages = Stages::open(path.clone());
+        stages.time("eval", pause).unwrap();
+        let both = stages.seconds("eval").unwrap();
+        assert!(both >= first + 0.02, "{first} then {both}");
+        // Restarted: the stage's time is the new run's alone.
+        stages.restart("eval");
+        stages.time("eval", || Ok(())).unwrap();
+        let again = Stages::open(path).seconds("eval").unwrap();
+        assert!(again < first, "{again} is not below {first}");
+    }
 }
