@@ -118,7 +118,10 @@ impl Stages {
 
     #[cfg(test)]
     fn seconds(&self, name: &str) -> Option<f64> {
-        self.seconds.iter().find(|(n, _)| n == name).map(|(_, s)| *s)
+        self.seconds
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, s)| *s)
     }
 }
 
