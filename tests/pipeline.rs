@@ -191,6 +191,54 @@ fn the_pipeline_writes_the_report_of_the_numbers_the_harness_computed() {
         );
     }
 
+    // Where2Act's goal proposals draw from their own generator: evaluated
+    // without the goal model, which draws first, its Table II outcomes
+    // are the same, motion for motion.
+    let no_goal = dir.path().join("no-goal");
+    std::fs::create_dir(&no_goal).unwrap();
+    for m in ["actaim", "actaim_triplane", "where2act"] {
+        std::os::unix::fs::symlink(other.join(m), no_goal.join(m)).unwrap();
+    }
+    let o = Command::new(BIN)
+        .args(["eval", "--run"])
+        .arg(&no_goal)
+        .args([
+            "--per-category",
+            "1",
+            "--proposals",
+            "4",
+            "--goal-proposals",
+            "2",
+        ])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let where2act_goals = |folder: &std::path::Path| {
+        let v: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(folder.join("eval/outcomes.json")).unwrap(),
+        )
+        .unwrap();
+        let goals: Vec<actaim_eval::outcome::GoalOutcomes> =
+            serde_json::from_value(v["results"]["table2"].clone()).unwrap();
+        let methods: std::collections::BTreeSet<String> =
+            goals.iter().map(|g| g.method.clone()).collect();
+        let mine: Vec<_> = goals
+            .into_iter()
+            .filter(|g| g.method == "where2act")
+            .collect();
+        (methods, serde_json::to_value(mine).unwrap())
+    };
+    let (with_methods, with_goal) = where2act_goals(&other);
+    let (without_methods, without_goal) = where2act_goals(&no_goal);
+    assert!(with_methods.contains("actaim"), "{with_methods:?}");
+    assert!(!without_methods.contains("actaim"), "{without_methods:?}");
+    assert!(with_goal.as_array().is_some_and(|a| !a.is_empty()));
+    assert_eq!(
+        with_goal, without_goal,
+        "Where2Act's Table II moved with the goal model"
+    );
+
     // Rerun: every stage finds its work done.
     let before = std::fs::read_to_string(out.join("eval/outcomes.json")).unwrap();
     let again = run(&out, &c);

@@ -651,6 +651,10 @@ fn goals(
             }
         }
         if let Some((model, prepared)) = where2act {
+            // Its own generator: its draws must not depend on whether a
+            // goal model drew before it (and how many numbers it drew), or
+            // its column would move with another method's settings.
+            let mut rng = rng_for(config.seed, key, &format!("{}/where2act", task.name()));
             // Where2Act knows its primitives' motions: push for a goal
             // that closes, pull for one that opens.
             let primitive = match task {

@@ -42,8 +42,8 @@ pub struct RunArgs {
     ae_epochs: u32,
     /// Epochs of ActAIM, its PointNet++ ablation and the Where2Act-style
     /// baseline: one flag, so that the three compared models train on the
-    /// same budget (the same samples, batch size and learning rate). Four,
-    /// chosen on the validation split (README, Training).
+    /// same budget (the same samples, batch size and learning rate). The
+    /// default was chosen on the validation split (README, Training).
     #[arg(long, default_value_t = TrainOptions::actaim().epochs)]
     epochs: u32,
     /// The last of those epochs, over which their learning rate falls
