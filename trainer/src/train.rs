@@ -92,7 +92,9 @@ impl TrainOptions {
     }
 
     /// Defaults of the goal fine-tuning: ActAIM's, at the rate its one
-    /// epoch was chosen at (5e-4), which was not swept again with 1e-3.
+    /// epoch was chosen at (5e-4). Swept again on the four-epoch models
+    /// (2.5e-4 / 5e-4 / 1e-3), 1e-3 led by 0.3 points on validation, under
+    /// the tie rule (docs/results/tune/validation-avx512-goal-lr.md).
     pub fn goal() -> Self {
         Self {
             epochs: 1,
