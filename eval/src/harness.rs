@@ -653,7 +653,8 @@ fn goals(
         if let Some((model, prepared)) = where2act {
             // Its own generator: its draws must not depend on whether a
             // goal model drew before it (and how many numbers it drew), or
-            // its column would move with another method's settings.
+            // its column would move with another method's settings. (The
+            // goal model keeps the task's generator, which drew the goal.)
             let mut rng = rng_for(config.seed, key, &format!("{}/where2act", task.name()));
             // Where2Act knows its primitives' motions: push for a goal
             // that closes, pull for one that opens.
