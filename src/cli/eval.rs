@@ -234,6 +234,7 @@ fn model_infos(layout: &RunLayout, evaluated: &BTreeMap<String, String>) -> Vec<
             batch_size: meta.options.batch_size,
             lr: meta.options.lr,
             decay_epochs: meta.options.decay_epochs,
+            average_decay: meta.options.average_decay,
             trained_on: actaim_eval::report::distinct(
                 meta.history.iter().map(|h| h.machine.as_str()),
             ),

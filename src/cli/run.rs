@@ -50,6 +50,10 @@ pub struct RunArgs {
     /// linearly towards zero (0: constant; the same for the three).
     #[arg(long, default_value_t = TrainOptions::actaim().decay_epochs)]
     decay_epochs: u32,
+    /// Decay per step of the moving average of their weights, which they
+    /// publish (0: the last weights; the same for the three).
+    #[arg(long, default_value_t = TrainOptions::actaim().average_decay)]
+    average_decay: f64,
     /// Goal-conditional fine-tuning epochs.
     #[arg(long, default_value_t = TrainOptions::goal().epochs)]
     goal_epochs: u32,
@@ -217,6 +221,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
                 &layout.model_dir(run.name()),
                 &TrainOptions {
                     decay_epochs: a.decay_epochs,
+                    average_decay: a.average_decay,
                     ..options(TrainOptions::actaim(), a.epochs, seed)
                 },
                 run,

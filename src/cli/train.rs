@@ -48,6 +48,10 @@ pub struct Common {
     /// zero (default: the run's own; 0: constant).
     #[arg(long)]
     decay_epochs: Option<u32>,
+    /// Decay per step of the moving average of the weights the run
+    /// publishes (default: the run's own; 0: the last weights).
+    #[arg(long)]
+    average_decay: Option<f64>,
     /// Samples per batch (default: the run's own).
     #[arg(long)]
     batch_size: Option<usize>,
@@ -69,6 +73,9 @@ impl Common {
         }
         if let Some(d) = self.decay_epochs {
             base.decay_epochs = d;
+        }
+        if let Some(d) = self.average_decay {
+            base.average_decay = d;
         }
         if let Some(b) = self.batch_size {
             base.batch_size = b;

@@ -1,7 +1,10 @@
 //! Adam, with its state as named tensors so that a checkpoint holds it and
 //! a resumed run continues from the moments where it stopped (tch's own
 //! optimizer keeps its moments inside libtorch, out of reach of a
-//! checkpoint).
+//! checkpoint). Optionally it keeps an exponential moving average of the
+//! weights, the weights a run publishes: our runs are a few hundred steps
+//! at a constant rate, and their last weights swing with the last
+//! batches (README, Training).
 
 use std::collections::BTreeMap;
 
@@ -18,6 +21,19 @@ pub struct Adam {
     pub step: i64,
     /// (name, parameter, first moment, second moment), by name.
     params: Vec<(String, Tensor, Tensor, Tensor)>,
+    /// The weights' moving average, if kept.
+    average: Option<Average>,
+}
+
+/// An exponential moving average of the parameters, one tensor per entry
+/// of `Adam::params`, in the same order.
+#[derive(Debug)]
+struct Average {
+    decay: f64,
+    tensors: Vec<Tensor>,
+    /// Inside [`Adam::with_average`]: the parameters hold the average and
+    /// `tensors` the live weights.
+    swapped: bool,
 }
 
 impl Adam {
@@ -41,7 +57,49 @@ impl Adam {
             eps: 1e-8,
             step: 0,
             params,
+            average: None,
         }
+    }
+
+    /// Keeps, beside the weights, their exponential moving average with
+    /// `decay` per step (0: none), warmed up as
+    /// `min(decay, (1 + t) / (10 + t))` at step t so that the first steps'
+    /// weights do not linger. The average starts at the current weights.
+    pub fn averaging(mut self, decay: f64) -> Self {
+        self.average = (decay > 0.0).then(|| Average {
+            decay,
+            tensors: self
+                .params
+                .iter()
+                .map(|(_, p, _, _)| tch::no_grad(|| p.detach().copy()))
+                .collect(),
+            swapped: false,
+        });
+        self
+    }
+
+    /// Runs `f` with the parameters set to their average (the weights a
+    /// checkpoint publishes and a validation pass scores), then puts the
+    /// live weights back. Without an average, just `f`.
+    pub fn with_average<T>(&mut self, f: impl FnOnce(&Self) -> T) -> T {
+        self.swap_average();
+        let out = f(self);
+        self.swap_average();
+        out
+    }
+
+    fn swap_average(&mut self) {
+        let Some(avg) = &mut self.average else {
+            return;
+        };
+        tch::no_grad(|| {
+            for ((_, p, _, _), a) in self.params.iter_mut().zip(&mut avg.tensors) {
+                let live = p.detach().copy();
+                p.copy_(a);
+                a.copy_(&live);
+            }
+        });
+        avg.swapped = !avg.swapped;
     }
 
     /// The learning rate of the last and next steps.
@@ -91,6 +149,13 @@ impl Adam {
                 let _ = denom.g_div_scalar_(-step_size);
                 let _ = p.addcdiv_(m, &denom);
             }
+            if let Some(avg) = &mut self.average {
+                let d = avg.decay.min((1.0 + t) / (10.0 + t));
+                for ((_, p, _, _), a) in self.params.iter().zip(&mut avg.tensors) {
+                    let _ = a.g_mul_scalar_(d);
+                    let _ = a.g_add_(&(p.detach() * (1.0 - d)));
+                }
+            }
         });
     }
 
@@ -105,6 +170,13 @@ impl Adam {
             "adam.step".into(),
             Tensor::from_slice(&[self.step]).to_kind(Kind::Int64),
         ));
+        if let Some(avg) = &self.average {
+            for ((name, p, _, _), a) in self.params.iter().zip(&avg.tensors) {
+                let (live, mean) = if avg.swapped { (a, p) } else { (p, a) };
+                out.push((format!("adam.live.{name}"), live.shallow_clone()));
+                out.push((format!("adam.avg.{name}"), mean.shallow_clone()));
+            }
+        }
         out
     }
 
@@ -128,6 +200,30 @@ impl Adam {
         });
         if let Some(s) = tensors.get("adam.step") {
             self.step = s.int64_value(&[0]);
+        }
+        if let Some(avg) = &mut self.average {
+            tch::no_grad(|| {
+                for ((name, p, _, _), a) in self.params.iter_mut().zip(&mut avg.tensors) {
+                    let (live, mean) = match (
+                        tensors.get(&format!("adam.live.{name}")),
+                        tensors.get(&format!("adam.avg.{name}")),
+                    ) {
+                        (Some(l), Some(m)) if l.size() == p.size() && m.size() == p.size() => {
+                            (l, m)
+                        }
+                        // A checkpoint without an average: it starts at
+                        // the weights loaded.
+                        _ => {
+                            missing.push(format!("average of {name}"));
+                            a.copy_(p);
+                            continue;
+                        }
+                    };
+                    let (to_live, to_mean) = if avg.swapped { (a, p) } else { (p, a) };
+                    to_live.copy_(live);
+                    to_mean.copy_(mean);
+                }
+            });
         }
         missing
     }

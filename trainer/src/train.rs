@@ -52,6 +52,11 @@ pub struct TrainOptions {
     /// towards zero (0: constant; see [`crate::schedule`]).
     #[serde(default)]
     pub decay_epochs: u32,
+    /// Decay per step of the moving average of the weights that the run
+    /// publishes and validates (0: the last weights; see
+    /// [`crate::optim::Adam::averaging`]).
+    #[serde(default)]
+    pub average_decay: f64,
 }
 
 fn one() -> usize {
@@ -73,6 +78,7 @@ impl TrainOptions {
             shuffle_buffer: 1024,
             samples_per_task: 4,
             decay_epochs: 0,
+            average_decay: 0.0,
         }
     }
 
@@ -80,13 +86,17 @@ impl TrainOptions {
     /// Where2Act-style baseline's (public code: batch 64 at 5e-5; our runs
     /// are hundreds of steps, not 400 epochs). The rate 1e-3 was chosen on
     /// the validation split over 5e-4, for the three models alike
-    /// (README, Training); so were its four epochs, over 2, 3 and 8.
+    /// (README, Training); so were its four epochs, over 2, 3 and 8, and
+    /// the published weights' moving average at 0.995 per step (about the
+    /// last 200 of 1,168 steps), over the last weights (docs/results/tune/
+    /// validation-avx2-average.md).
     pub fn actaim() -> Self {
         Self {
             epochs: 4,
             lr: 1e-3,
             batch_size: 64,
             samples_per_task: 8,
+            average_decay: 0.995,
             ..Self::autoencoder()
         }
     }
@@ -99,8 +109,23 @@ impl TrainOptions {
         Self {
             epochs: 1,
             lr: 5e-4,
+            average_decay: 0.0,
             ..Self::actaim()
         }
+    }
+
+    /// `Ok` if the weights' average is usable: a decay in [0, 1).
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the setting.
+    pub fn check(&self) -> Result<()> {
+        if !(0.0..1.0).contains(&self.average_decay) {
+            return Err(Error::Config(format!(
+                "the weights' average decay must be in [0, 1), not {}",
+                self.average_decay
+            )));
+        }
+        Ok(())
     }
 
     /// The learning rate of each step.
@@ -650,6 +675,7 @@ pub fn train_model(
     run: ModelRun,
     device: DeviceChoice,
 ) -> Result<RunSummary> {
+    options.check()?;
     prepare_out(out)?;
     let device = device.device()?;
     tch::manual_seed(options.seed as i64);
@@ -664,7 +690,7 @@ pub fn train_model(
     };
     let vs = VarStore::new(device);
     let model = ActAim::new(&vs.root(), config.clone());
-    let mut adam = Adam::new(&vs, options.lr, &[paths::GOAL]);
+    let mut adam = Adam::new(&vs, options.lr, &[paths::GOAL]).averaging(options.average_decay);
     let name = run.name();
     let labels = run.labels();
     let ck = Checkpoint::new(out, name);
@@ -729,31 +755,34 @@ pub fn train_model(
                 shards.source()
             )));
         }
-        let validation = tch::no_grad(|| {
-            mean_over(
-                dataset.batches(u64::from(epoch), Split::Validation, labels),
-                |b| {
-                    let inputs = Inputs::of_batch(b, device);
-                    let (e0, e1) = run_codes(&mut cache, run, &encoder, b, &inputs);
-                    model
-                        .losses(&inputs, &e0, &e1, run.latent(&inputs), false)
-                        .total
-                        .double_value(&[])
-                },
-            )
-        });
-        let row = EpochLosses {
-            epoch: epoch + 1,
-            step: adam.step,
-            train: sum / n as f64,
-            validation,
-            terms: term_rows(&terms, n as f64),
-            samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
-            samples: samples as u64,
-            lr: adam.lr(),
-            machine: String::new(),
-        };
-        finish_epoch(&mut meta, row, &ck, &vs, &adam, &curves)?;
+        // Validated and saved as published: the weights' average, if kept.
+        adam.with_average(|adam| {
+            let validation = tch::no_grad(|| {
+                mean_over(
+                    dataset.batches(u64::from(epoch), Split::Validation, labels),
+                    |b| {
+                        let inputs = Inputs::of_batch(b, device);
+                        let (e0, e1) = run_codes(&mut cache, run, &encoder, b, &inputs);
+                        model
+                            .losses(&inputs, &e0, &e1, run.latent(&inputs), false)
+                            .total
+                            .double_value(&[])
+                    },
+                )
+            });
+            let row = EpochLosses {
+                epoch: epoch + 1,
+                step: adam.step,
+                train: sum / n as f64,
+                validation,
+                terms: term_rows(&terms, n as f64),
+                samples_per_s: samples as f64 / start.elapsed().as_secs_f64().max(1e-9),
+                samples: samples as u64,
+                lr: adam.lr(),
+                machine: String::new(),
+            };
+            finish_epoch(&mut meta, row, &ck, &vs, adam, &curves)
+        })?;
     }
     Ok(summary(meta, ck, local_bundle, curves))
 }

@@ -250,6 +250,113 @@ fn a_checkpoint_round_trips_exactly() {
     assert_eq!(m["k"], 1);
 }
 
+/// One Adam step on `w` with the gradient of `(w * c).sum()`.
+fn step_on(adam: &mut Adam, w: &Tensor, c: &Tensor) {
+    adam.zero_grad();
+    (w * c).sum(Kind::Float).backward();
+    adam.step();
+}
+
+fn values(t: &Tensor) -> Vec<f32> {
+    Vec::<f32>::try_from(t.detach().flatten(0, -1)).unwrap()
+}
+
+#[test]
+fn the_weights_average_follows_its_decay_and_survives_a_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let make = || {
+        let vs = VarStore::new(Device::Cpu);
+        let w = vs.root().var("w", &[3], tch::nn::Init::Const(1.0));
+        (vs, w)
+    };
+    let (vs, w) = make();
+    let decay = 0.9;
+    let mut adam = Adam::new(&vs, 0.1, &[]).averaging(decay);
+    let c = Tensor::from_slice(&[1.0f32, -2.0, 0.5]);
+    // The average by hand, from the live weights after each step.
+    let mut expected = values(&w);
+    for t in 1..=20 {
+        step_on(&mut adam, &w, &c);
+        let d = decay.min((1.0 + t as f64) / (10.0 + t as f64)) as f32;
+        for (e, x) in expected.iter_mut().zip(values(&w)) {
+            *e = d * *e + (1.0 - d) * x;
+        }
+    }
+    let live = values(&w);
+    let averaged = adam.with_average(|_| values(&w));
+    for (a, e) in averaged.iter().zip(&expected) {
+        assert!(
+            (a - e).abs() < 1e-5,
+            "average {averaged:?}, by hand {expected:?}"
+        );
+    }
+    assert_ne!(averaged, live, "the average is not the last weights");
+    assert_eq!(
+        values(&w),
+        live,
+        "the live weights are back after with_average"
+    );
+
+    // Saved as a run saves it: the file's weights are the average, and a
+    // resumed optimizer goes on from the live weights and the average.
+    let ck = Checkpoint::new(dir.path(), "avg");
+    adam.with_average(|adam| ck.save(&vs, Some(adam), &serde_json::json!({})))
+        .unwrap();
+    let file = ck.read_tensors().unwrap();
+    assert_eq!(values(&file["w"]), averaged);
+    let (vs2, w2) = make();
+    let mut adam2 = Adam::new(&vs2, 0.1, &[]).averaging(decay);
+    ck.load_into(&vs2, &[], Some(&mut adam2)).unwrap();
+    assert_eq!(values(&w2), live);
+    step_on(&mut adam, &w, &c);
+    step_on(&mut adam2, &w2, &c);
+    assert_eq!(values(&w2), values(&w));
+    assert_eq!(
+        adam2.with_average(|_| values(&w2)),
+        adam.with_average(|_| values(&w))
+    );
+
+    // Without an average nothing of it is written: the runs that keep
+    // none (the autoencoder, the goal run) save what they saved before.
+    let (vs3, w3) = make();
+    let mut plain = Adam::new(&vs3, 0.1, &[]);
+    step_on(&mut plain, &w3, &c);
+    assert!(
+        plain
+            .state()
+            .iter()
+            .all(|(n, _)| !n.contains("avg") && !n.contains("live"))
+    );
+    assert_eq!(plain.with_average(|_| values(&w3)), values(&w3));
+}
+
+#[test]
+fn a_weights_average_out_of_range_is_refused_with_its_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let enc = encoder_file(dir.path());
+    for bad in [1.0, -0.5, f64::NAN] {
+        let options = TrainOptions {
+            average_decay: bad,
+            ..quick(1, 32, 1e-3)
+        };
+        let err = train_actaim(
+            &common::tiny_set(),
+            &enc,
+            &dir.path().join("bad"),
+            &options,
+            Backbone::PointNet,
+            DeviceChoice::Cpu,
+        )
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+        assert!(
+            err.contains("average decay must be in [0, 1)"),
+            "{bad}: {err}"
+        );
+    }
+}
+
 #[test]
 fn the_tch_encoder_and_the_workers_pure_rust_encoder_give_the_same_code() {
     let dir = tempfile::tempdir().unwrap();

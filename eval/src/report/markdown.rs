@@ -77,10 +77,16 @@ fn how_it_was_made(md: &mut String, inputs: &ReportInputs) {
                 Some(d) if *d == m.sha256 => "these weights".to_string(),
                 Some(d) => format!("**other weights** ({}): rerun `actaim eval`", short(d)),
             };
-            let lr = match m.decay_epochs {
+            let mut lr = match m.decay_epochs {
                 0 => format!("{}", m.lr),
                 n => format!("{}, falling over the last {n} epochs", m.lr),
             };
+            if m.average_decay > 0.0 {
+                lr.push_str(&format!(
+                    "; weights averaged at {} per step",
+                    m.average_decay
+                ));
+            }
             let _ = writeln!(
                 md,
                 "| {} | {} | {} | {} | {} | {lr} | `{}` | {evaluated} |",

@@ -85,6 +85,10 @@ pub struct ModelInfo {
     /// were).
     #[serde(skip_serializing_if = "is_zero")]
     pub decay_epochs: u32,
+    /// Decay per step of the moving average of the weights it published
+    /// (0: its last weights; left out of metrics.json then, likewise).
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub average_decay: f64,
     /// The machines its epochs ran on, each once, first epoch's first
     /// (empty for checkpoints older than the record).
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -105,6 +109,10 @@ pub fn distinct<'a>(items: impl Iterator<Item = &'a str>) -> Vec<String> {
 
 fn is_zero(n: &u32) -> bool {
     *n == 0
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The files [`write_report`] wrote.
@@ -402,7 +410,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_constant_rate_leaves_metrics_json_as_it_was_and_a_fall_is_named() {
+    fn constant_rates_and_last_weights_stay_out_of_metrics_json() {
         let constant = serde_json::to_value(ModelInfo::default()).unwrap_or_default();
         assert!(constant.get("decay_epochs").is_none(), "{constant}");
         let falling = ModelInfo {
@@ -411,5 +419,12 @@ mod tests {
         };
         let falling = serde_json::to_value(falling).unwrap_or_default();
         assert_eq!(falling["decay_epochs"], 1, "{falling}");
+        assert!(constant.get("average_decay").is_none(), "{constant}");
+        let averaged = ModelInfo {
+            average_decay: 0.995,
+            ..ModelInfo::default()
+        };
+        let averaged = serde_json::to_value(averaged).unwrap_or_default();
+        assert_eq!(averaged["average_decay"], 0.995, "{averaged}");
     }
 }
