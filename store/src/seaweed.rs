@@ -228,15 +228,15 @@ impl SeaweedFs {
         let addr = format!("127.0.0.1:{}", self.ports[6]);
         let log = self.dir.join("weed.log");
         loop {
-            if let Some(child) = &mut self.child {
-                if let Ok(Some(status)) = child.try_wait() {
-                    self.child = None;
-                    return Err(Start::Exited(format!(
-                        "SeaweedFS exited ({status}) before it answered; the end of {}:\n{}",
-                        log.display(),
-                        tail(&log, 20)
-                    )));
-                }
+            if let Some(child) = &mut self.child
+                && let Ok(Some(status)) = child.try_wait()
+            {
+                self.child = None;
+                return Err(Start::Exited(format!(
+                    "SeaweedFS exited ({status}) before it answered; the end of {}:\n{}",
+                    log.display(),
+                    tail(&log, 20)
+                )));
             }
             let up =
                 std::net::TcpStream::connect(&addr).is_ok() && self.shell("s3.bucket.list").is_ok();
