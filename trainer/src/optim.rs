@@ -65,6 +65,9 @@ impl Adam {
     /// `decay` per step (0: none), warmed up as
     /// `min(decay, (1 + t) / (10 + t))` at step t so that the first steps'
     /// weights do not linger. The average starts at the current weights.
+    /// The warm-up stays under 0.995 until step 1,790, so in a shorter run
+    /// (the main job's 1,168 steps) every decay from there up gives the
+    /// same weights: half the average's weight lies on the last ~90 steps.
     pub fn averaging(mut self, decay: f64) -> Self {
         self.average = (decay > 0.0).then(|| Average {
             decay,
