@@ -87,9 +87,9 @@ impl TrainOptions {
     /// are hundreds of steps, not 400 epochs). The rate 1e-3 was chosen on
     /// the validation split over 5e-4, for the three models alike
     /// (README, Training); so were its four epochs, over 2, 3 and 8, and
-    /// the published weights' moving average at 0.995 per step (about the
-    /// last 200 of 1,168 steps), over the last weights (docs/results/tune/
-    /// validation-avx2-average.md).
+    /// the published weights' moving average at 0.995 per step over the
+    /// last weights (docs/results/tune/validation-avx2-average.md; over
+    /// 1,168 steps its warm-up sets it, see [`crate::optim::Adam::averaging`]).
     pub fn actaim() -> Self {
         Self {
             epochs: 4,
